@@ -307,7 +307,8 @@ def _drop_decoupled(A, B, C):
 
 
 def loop_margins_stack(A, B, C, D, *, delay=0.0, omega=None, skew: float = 0.0,
-                       times=None, keep_response: bool = True) -> MarginStack:
+                       times=None, keep_response: bool = True,
+                       eig_check: bool = True) -> MarginStack:
     r"""Margins of a stack of frozen-time SISO loops given as state-space arrays.
 
     Parameters
@@ -325,6 +326,10 @@ def loop_margins_stack(A, B, C, D, *, delay=0.0, omega=None, skew: float = 0.0,
         Flight time of each loop, s (stored in the result).
     keep_response : bool
         Keep the refined-grid responses in ``response`` (for plots).
+    eig_check : bool
+        Cross-check the Nyquist count with the closed-loop eigenvalues (one dense
+        eigenproblem per loop; they are computed anyway where the Nyquist count is
+        undefined).  With False, ``consistent`` only says that the Nyquist count is defined.
 
     Returns
     -------
@@ -339,7 +344,8 @@ def loop_margins_stack(A, B, C, D, *, delay=0.0, omega=None, skew: float = 0.0,
     w = _check_omega(omega, src)
     skew = _check_real(skew, src, "skew")
     md = modal_data(A, B, C, D)
-    r = loop_margin_kernel(md, tau, omega_user=w, skew=skew)
+    r = loop_margin_kernel(md, tau, omega_user=w, skew=skew, eig_check=eig_check,
+                           keep_response=keep_response)
     t = None if times is None else np.asarray(times, float).ravel()
     return MarginStack(
         gain_margin_upper=r["gm_upper"], gain_margin_lower=r["gm_lower"], phase_margin=r["pm"],
@@ -349,7 +355,7 @@ def loop_margins_stack(A, B, C, D, *, delay=0.0, omega=None, skew: float = 0.0,
         closed_loop_unstable_poles=np.where((tau > 0) & np.isfinite(r["z_nyq"]), r["z_nyq"],
                                             r["z_eig"]),
         nyquist_encirclements=r["nyq_cw"], gain_crossovers=r["gc"], phase_crossovers=r["pc"],
-        delay=tau, skew=skew, times=t, response=r["grid"] if keep_response else None)
+        delay=tau, skew=skew, times=t, response=r["grid"])
 
 
 def loop_margins(L, *, delay: float = 0.0, omega=None, skew: float = 0.0) -> LoopMargins:
