@@ -31,8 +31,8 @@ from ..errors import InputError
 from .margins import MarginStack, loop_margins_stack
 
 __all__ = ["LoopTransfer", "section_matrices", "controller_matrices", "controller_model",
-           "actuator_model", "loop_transfer", "loop_matrices", "controller_margins",
-           "SENSORS"]
+           "actuator_model", "loop_transfer", "loop_matrices", "sensor_loop_matrices",
+           "controller_margins", "SENSORS"]
 
 #: Plant outputs fed back, in the order of the gain vector (attitude, rate, drift, drift rate).
 SENSORS = (cv.THETA_IMU, cv.THETA_DOT_IMU, cv.Z, cv.Z_DOT)
@@ -178,6 +178,99 @@ def loop_matrices(plant_A, plant_B, plant_C, plant_D, ctrl: Controller, times):
                     np.asarray(plant_D)), controller_matrices(ctrl, times))
 
 
+def _check_break_at(break_at, source):
+    """Index of ``break_at`` in ``SENSORS`` (-1 for ``delta_tvc``); InputError otherwise."""
+    valid = (cv.DELTA_TVC,) + SENSORS
+    if not isinstance(break_at, str) or break_at not in valid:
+        raise InputError(source, "break_at", break_at, f"must be one of {', '.join(valid)}")
+    return -1 if break_at == cv.DELTA_TVC else SENSORS.index(break_at)
+
+
+def sensor_loop_matrices(plant_A, plant_B, plant_C, plant_D, ctrl: Controller, times,
+                         sensor: str):
+    r"""Stacked loop transfers broken at one sensor, the other feedback paths closed.
+
+    Parameters
+    ----------
+    plant_A, plant_B, plant_C, plant_D : ndarray
+        Plant stacks ``(N, n, n)``, ``(N, n, 1)`` (the ``delta_tvc`` column),
+        ``(N, 4, n)``, ``(N, 4, 1)`` (the ``SENSORS`` rows).
+    ctrl : Controller
+    times : array_like, shape (N,)
+    sensor : str
+        One of ``SENSORS``.
+
+    Returns
+    -------
+    A, B, C, D : ndarray
+        SISO loop stacks ``(N, n + nk, n + nk)``, ``(N, n + nk, 1)``, ``(N, 1, n + nk)``,
+        ``(N, 1, 1)`` (states: plant, then controller and actuator); negative-feedback
+        convention, pure delay ``ctrl.delay`` not included.
+
+    Raises
+    ------
+    InputError
+        ``sensor`` not in ``SENSORS``.
+    SolverError
+        Ill-posed feedback (:math:`1 + D_k M D = 0`).
+
+    Notes
+    -----
+    Plant :math:`\dot x = A x + B\delta`, :math:`y = C x + D\delta` (the four sensors);
+    controller and actuator (:func:`controller_matrices`, without the minus sign)
+    :math:`\dot x_k = A_k x_k + B_k u`, :math:`\delta = -(C_k x_k + D_k u)`, with ``u``
+    the sensor values as the controller sees them.  Broken at sensor :math:`j`
+    (:math:`e_j` its unit vector, :math:`M = I - e_j e_j^T`), the controller sees the
+    injected value :math:`v` in channel :math:`j` and the plant's values elsewhere,
+    :math:`u = M y + e_j v`.  Eliminating :math:`\delta`,
+
+    .. math::
+        \delta = F_x x + F_k x_k + F_v v,\quad
+        g = (1 + D_k M D)^{-1},\ F_x = -g D_k M C,\ F_k = -g C_k,\ F_v = -g D_k e_j,
+
+    so :math:`y = (C + D F_x) x + D F_k x_k + D F_v v` and
+
+    .. math::
+        \begin{bmatrix}\dot x\\ \dot x_k\end{bmatrix} =
+        \begin{bmatrix} A + B F_x & B F_k \\ B_k M (C + D F_x) & A_k + B_k M D F_k \end{bmatrix}
+        \begin{bmatrix} x\\ x_k\end{bmatrix} +
+        \begin{bmatrix} B F_v \\ B_k (M D F_v + e_j) \end{bmatrix} v .
+
+    The return signal is :math:`r = e_j^T y` and :math:`L = -r/v` (closed loop
+    :math:`1/(1+L)`), as in :func:`loop_transfer`: output rows
+    :math:`-e_j^T[C + D F_x,\ D F_k]`, feedthrough :math:`-e_j^T D F_v`.  With a single
+    active feedback path (:math:`K` nonzero only in channel :math:`j`) the SISO loop is
+    the same at the sensor and at ``delta_tvc``.  The pure delay, applied by the margin
+    kernel as a factor :math:`e^{-s\tau}` of this ``L``, sits in the broken path only: the
+    other paths are closed without it (as in :func:`loop_transfer`).
+    """
+    from ..errors import SolverError
+    j = _check_break_at(sensor, "sensor_loop_matrices")
+    if j < 0:
+        raise InputError("sensor_loop_matrices", "sensor", sensor,
+                         f"must be one of {', '.join(SENSORS)} (use loop_matrices for "
+                         f"{cv.DELTA_TVC})")
+    A, B, C, D = (np.asarray(m, float) for m in (plant_A, plant_B, plant_C, plant_D))
+    Ak, Bk, Ck, Dk = controller_matrices(ctrl, times)
+    M = np.eye(len(SENSORS))
+    M[j, j] = 0.0
+    e = np.zeros((len(SENSORS), 1))
+    e[j, 0] = 1.0
+    den = 1.0 + Dk @ M @ D                                   # (N, 1, 1)
+    if np.any(den == 0.0):
+        raise SolverError(f"sensor_loop_matrices: feedback with the loop broken at {sensor} "
+                          "is ill posed (1 + D_k M D = 0)")
+    g = 1.0 / den
+    Fx, Fk, Fv = -g * (Dk @ M @ C), -g * Ck, -g * (Dk @ e)
+    Cy, Dyk, Dyv = C + D @ Fx, D @ Fk, D @ Fv                # y = Cy x + Dyk x_k + Dyv v
+    LA = np.concatenate([np.concatenate([A + B @ Fx, B @ Fk], axis=-1),
+                         np.concatenate([Bk @ M @ Cy, Ak + Bk @ M @ Dyk], axis=-1)], axis=-2)
+    LB = np.concatenate([B @ Fv, Bk @ (M @ Dyv + e)], axis=-2)
+    LC = -np.concatenate([Cy[..., [j], :], Dyk[..., [j], :]], axis=-1)
+    LD = -Dyv[..., [j], :]
+    return LA, LB, LC, LD
+
+
 def controller_model(ctrl: Controller, t: float) -> control.StateSpace:
     """The controller at flight time ``t`` as a named-signal state space.
 
@@ -272,7 +365,7 @@ def _plant_stacks(vehicle, times):
 
 
 def controller_margins(vehicle, ctrl: Controller, times=None, *, omega=None,
-                       skew: float = 0.0) -> MarginStack:
+                       skew: float = 0.0, break_at: str = cv.DELTA_TVC) -> MarginStack:
     """Frozen-time margins of a controller on a vehicle along its trajectory.
 
     Parameters
@@ -283,6 +376,10 @@ def controller_margins(vehicle, ctrl: Controller, times=None, *, omega=None,
         Flight times, s (default: the trajectory's own times).
     omega, skew
         As in :func:`gnc_slosh.analysis.loop_margins`.
+    break_at : str
+        Where the loop is broken: ``"delta_tvc"`` (plant input, default) or one of
+        ``SENSORS`` with the other feedback paths closed (:func:`sensor_loop_matrices`);
+        as ``break_at`` of :func:`loop_transfer`.
 
     Returns
     -------
@@ -293,8 +390,9 @@ def controller_margins(vehicle, ctrl: Controller, times=None, *, omega=None,
     ------
     InputError
         Gains not covering the times (never extrapolated); controller IMU station
-        different from the vehicle's.
+        different from the vehicle's; ``break_at`` not ``"delta_tvc"`` or a sensor.
     """
+    j = _check_break_at(break_at, "controller_margins")
     t = np.asarray(vehicle.trajectory.t if times is None else times, float).ravel()
     ctrl.gains.check_covers(t, what=f"trajectory of {vehicle.source}")
     if ctrl.imu_station is not None and abs(ctrl.imu_station - vehicle.imu_station) > 1e-9:
@@ -304,7 +402,10 @@ def controller_margins(vehicle, ctrl: Controller, times=None, *, omega=None,
     from .margins import _merge_stacks
     parts = []
     for n, (ii, A, B, C, D) in _plant_stacks(vehicle, t).items():
-        LA, LB, LC, LD = loop_matrices(A, B, C, D, ctrl, t[ii])
+        if j < 0:
+            LA, LB, LC, LD = loop_matrices(A, B, C, D, ctrl, t[ii])
+        else:
+            LA, LB, LC, LD = sensor_loop_matrices(A, B, C, D, ctrl, t[ii], break_at)
         parts.append((ii, loop_margins_stack(LA, LB, LC, LD, delay=ctrl.delay, omega=omega,
                                              skew=skew)))
     return _merge_stacks(parts, t.size, skew, t)

@@ -1,11 +1,16 @@
 """The ``gnc-slosh margins`` command: frozen-time margins of a controller along a trajectory.
 
-``gnc-slosh margins VEHICLE.toml --controller CTRL.toml [--out DIR]`` writes
-``margins.csv`` (one row per flight time), ``margins.json`` (everything, with units),
+``gnc-slosh margins VEHICLE.toml --controller CTRL.toml [--break-at SIGNAL] [--out DIR]``
+writes ``margins.csv`` (one row per flight time), ``margins.json`` (everything, with units),
 ``report.md`` (worst case per flight phase, requirement check) and the figures
 ``nichols.png``, ``margins.png``, ``bode_worst.png``, ``nyquist_worst.png``.  Exit status
 0 when every requirement is met at every time, 1 when one is violated (or a closed loop is
 unstable); input errors raise :class:`~gnc_slosh.errors.GncSloshError`.
+
+The loop is broken at ``delta_tvc`` (plant input, default) or, with ``--break-at``, at one
+sensor signal with the other feedback paths closed
+(:func:`gnc_slosh.analysis.loop.controller_margins`); the report, the JSON and the figure
+titles state where.
 
 Flight phases are Mach regimes of the trajectory: subsonic (M < 0.8), transonic
 (0.8 <= M < 1.2), supersonic (M >= 1.2).
@@ -21,14 +26,19 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..analysis.loop import controller_margins
+from .. import conventions as cv
+from ..analysis.loop import SENSORS, controller_margins
 from ..description import load_vehicle
 from ..description.controller import load_controller, requirement_ratios
+from ..errors import InputError
 from ._progress import Progress
 
 __all__ = ["register", "requirement_check", "write_report", "flight_phases"]
 
 PHASES = (("subsonic", 0.0, 0.8), ("transonic", 0.8, 1.2), ("supersonic", 1.2, np.inf))
+
+#: Signals at which the loop can be broken (``--break-at``).
+BREAK_POINTS = (cv.DELTA_TVC,) + SENSORS
 
 
 def flight_phases(vehicle, times) -> np.ndarray:
@@ -93,12 +103,22 @@ def _fmt(x, unit=""):
     return f"{x:.3g}{unit}"
 
 
-def _markdown(stack, vehicle, ctrl, phases, chk, pngs) -> str:
+def _break_text(break_at, quote="") -> str:
+    """Where the loop is broken, in words (report and JSON); ``quote`` wraps the name."""
+    name = f"{quote}{break_at}{quote}"
+    if break_at == cv.DELTA_TVC:
+        return f"loop broken at {name} (plant input)"
+    return (f"loop broken at the sensor signal {name}, the other feedback paths closed "
+            "(the pure delay multiplies the broken path only)")
+
+
+def _markdown(stack, vehicle, ctrl, phases, chk, pngs, break_at=cv.DELTA_TVC) -> str:
     req = ctrl.requirements
     out = [f"# Frozen-time margins: {ctrl.name} on {vehicle.name}", "",
            f"gnc_slosh {__version__}; vehicle `{vehicle.source}`, controller `{ctrl.source}`; "
-           f"{len(stack)} flight times from {stack.times[0]:g} s to {stack.times[-1]:g} s; loop "
-           f"broken at `delta_tvc`, pure delay {ctrl.delay * 1e3:g} ms included.", "",
+           f"{len(stack)} flight times from {stack.times[0]:g} s to {stack.times[-1]:g} s; "
+           f"{_break_text(break_at, '`')}; pure delay "
+           f"{ctrl.delay * 1e3:g} ms included.", "",
            f"Requirements: gain margins >= {req.gain_margin_db:g} dB (upper and lower), phase "
            f"margin >= {req.phase_margin_deg:g} deg"
            + (f", delay margin >= {req.delay_margin:g} s" if req.delay_margin else "")
@@ -136,8 +156,31 @@ def _markdown(stack, vehicle, ctrl, phases, chk, pngs) -> str:
     return "\n".join(out)
 
 
-def write_report(stack, vehicle, ctrl, out_dir) -> list[Path]:
-    """Write CSV, JSON, Markdown and figures into ``out_dir``; return their paths."""
+def _retitle(fig, break_at) -> None:
+    """Name the break point in the titles (the plotting module writes ``delta_tvc``)."""
+    if break_at == cv.DELTA_TVC:
+        return
+    for ax in fig.axes:
+        title = ax.get_title()
+        if f"loop at {cv.DELTA_TVC}" in title:
+            ax.set_title(title.replace(f"loop at {cv.DELTA_TVC}", f"loop at {break_at}"))
+
+
+def write_report(stack, vehicle, ctrl, out_dir, *, break_at: str = cv.DELTA_TVC) -> list[Path]:
+    """Write CSV, JSON, Markdown and figures into ``out_dir``; return their paths.
+
+    Parameters
+    ----------
+    stack : MarginStack
+        From :func:`~gnc_slosh.analysis.loop.controller_margins`.
+    vehicle, ctrl
+        The vehicle and controller the stack was computed with.
+    out_dir : path
+        Output folder (created).
+    break_at : str
+        Where the loop of ``stack`` is broken (one of ``BREAK_POINTS``); stated in the
+        report, the JSON and the figure titles.
+    """
     from ..plotting.margins import margins_figures
 
     out = Path(out_dir)
@@ -147,6 +190,7 @@ def write_report(stack, vehicle, ctrl, out_dir) -> list[Path]:
     chk = requirement_check(stack, req)
     pngs = []
     for name, fig in margins_figures(stack, req).items():
+        _retitle(fig, break_at)
         fig.savefig(out / f"{name}.png", dpi=110)
         pngs.append(f"{name}.png")
 
@@ -171,7 +215,8 @@ def write_report(stack, vehicle, ctrl, out_dir) -> list[Path]:
                          "phase_margin_deg": req.phase_margin_deg,
                          "delay_margin_s": req.delay_margin, "disk_margin": req.disk_margin},
         "requirements_met": bool(chk["ok"].all()),
-        "conventions": "loop broken at delta_tvc, negative feedback 1/(1+L); ratios, rad, s, "
+        "break_at": break_at,
+        "conventions": f"{_break_text(break_at)}, negative feedback 1/(1+L); ratios, rad, s, "
                        "rad/s; null = undefined (unstable closed loop) or infinite "
                        "(see *_is_inf)",
         "t_s": js(stack.times), "phase": [str(p) for p in phases],
@@ -190,25 +235,29 @@ def write_report(stack, vehicle, ctrl, out_dir) -> list[Path]:
         "requirements_met_per_time": [bool(v) for v in chk["ok"]],
     }
     (out / "margins.json").write_text(json.dumps(data, indent=1))
-    (out / "report.md").write_text(_markdown(stack, vehicle, ctrl, phases, chk, pngs))
+    (out / "report.md").write_text(_markdown(stack, vehicle, ctrl, phases, chk, pngs,
+                                             break_at))
     return [out / p for p in pngs] + [out / "margins.csv", out / "margins.json",
                                       out / "report.md"]
 
 
 def _run(args) -> int:
+    if args.break_at not in BREAK_POINTS:
+        raise InputError("gnc-slosh margins", "--break-at", args.break_at,
+                         f"must be one of {', '.join(BREAK_POINTS)}")
     progress = Progress(4, quiet=args.quiet)
     progress.step("loading vehicle and controller")
     vehicle = load_vehicle(args.vehicle, trajectory=args.trajectory)
     ctrl = load_controller(args.controller)
     progress.step("frozen-time margins")
-    stack = controller_margins(vehicle, ctrl)
+    stack = controller_margins(vehicle, ctrl, break_at=args.break_at)
     progress.step("figures and tables")
-    paths = write_report(stack, vehicle, ctrl, args.out)
+    paths = write_report(stack, vehicle, ctrl, args.out, break_at=args.break_at)
     progress.step("done")
     progress.close()
     chk = requirement_check(stack, ctrl.requirements)
     n_bad = int((~chk["ok"]).sum())
-    print(f"{ctrl.name} on {vehicle.name}: requirements "
+    print(f"{ctrl.name} on {vehicle.name}, loop at {args.break_at}: requirements "
           + ("met at every time" if n_bad == 0 else f"VIOLATED at {n_bad} of {len(stack)} times")
           + f"; wrote {', '.join(str(p) for p in paths)}")
     return 0 if n_bad == 0 else 1
@@ -224,6 +273,11 @@ def register(subparsers) -> None:
     p.add_argument("vehicle", help="vehicle TOML file (e.g. vehicles/expendable.toml)")
     p.add_argument("--controller", required=True, help="controller TOML file")
     p.add_argument("--trajectory", help="trajectory CSV (default: the vehicle's own)")
+    # validated in _run (not argparse choices) so that a bad value is a one-line error
+    p.add_argument("--break-at", default=cv.DELTA_TVC,
+                   metavar="{" + ",".join(BREAK_POINTS) + "}",
+                   help="signal at which the loop is broken: delta_tvc (plant input, default) "
+                        "or one sensor, the other feedback paths closed")
     p.add_argument("--out", default="margins_report", help="output folder")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
