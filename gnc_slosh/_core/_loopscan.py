@@ -28,7 +28,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-__all__ = ["LoopData", "loop_data", "eval_flat", "scan", "ev_modal", "ev_mixed"]
+__all__ = ["LoopData", "loop_data", "eval_flat", "scan"]
 
 #: Phase change (rad) and log-magnitude change allowed between adjacent grid samples.
 MAX_DPHASE = 0.35
@@ -49,27 +49,30 @@ class LoopData(NamedTuple):
 
     Attributes
     ----------
-    poles, res : ndarray, shape (N, nf, nm), complex
-        Poles and residues of each factor (padding: pole -1, residue 0).
+    poles, res : ndarray, shape (N, n), complex
+        Poles and residues of all factors side by side (factor ``f`` in columns
+        ``fstart[f]:fstart[f + 1]``).
+    fstart : ndarray of int, shape (nf + 1,)
+        Column offsets of the factors.
     d : ndarray, shape (N, nf)
         Feedthrough of each factor.
-    ok : ndarray of bool, shape (N, nf)
-        Modal form usable; False: evaluate by dense solves with ``fa, fb, fc``.
     fmap : ndarray of int, shape (N, nf)
-        Row of ``fa, fb, fc`` for the factors with ``ok`` False, -1 otherwise; ``fmap[k, 0]
-        == -2`` marks a loop whose factors are all in modal form (fast path).
-    fa, fb, fc : ndarray, shapes (M, nm, nm), (M, nm), (M, nm)
-        Dense data (padded with ``-I``, zeros) of the ill-conditioned factors.
+        -1 for a factor in modal form, otherwise its row in ``ft, fb, fc``; ``fmap[k, 0] ==
+        -2`` marks a loop whose factors are all in modal form (fast path).
+    ft, fb, fc : ndarray, shapes (M, nm, nm), (M, nm), (M, nm), complex
+        Complex Schur form :math:`T = Q^H A Q` (upper triangular, padded with -1 on the
+        diagonal), :math:`Q^H b` and :math:`c Q` of the factors whose eigenvector matrix is
+        ill conditioned.
     tau : ndarray, shape (N,)
         Pure delays, s.
     """
 
     poles: np.ndarray
     res: np.ndarray
+    fstart: np.ndarray
     d: np.ndarray
-    ok: np.ndarray
     fmap: np.ndarray
-    fa: np.ndarray
+    ft: np.ndarray
     fb: np.ndarray
     fc: np.ndarray
     tau: np.ndarray
@@ -84,45 +87,51 @@ def loop_data(factors, tau) -> LoopData:
         Factors of equal stack length ``N`` (the loop is their product).
     tau : ndarray, shape (N,)
         Pure delays, s.
+
+    Notes
+    -----
+    Factors whose eigenvector matrix is too ill conditioned for the modal sum (e.g. a
+    rigid-body double integrator, a defective eigenvalue) are kept in complex Schur form
+    (``scipy.linalg.schur``, one call per such factor; they are rare) and evaluated by
+    triangular back substitution, :math:`O(n^2)` per frequency.
     """
+    import scipy.linalg
     N = factors[0].A.shape[0]
     nf = len(factors)
     nm = max(1, max(f.n for f in factors))
-    poles = np.full((N, nf, nm), -1.0 + 0j)      # padding: pole -1 with residue 0
-    res = np.zeros((N, nf, nm), complex)
+    fstart = np.concatenate([[0], np.cumsum([f.n for f in factors])]).astype(np.int64)
+    poles = np.zeros((N, fstart[-1]), complex)
+    res = np.zeros((N, fstart[-1]), complex)
     d = np.empty((N, nf))
-    ok = np.empty((N, nf), bool)
     fmap = np.full((N, nf), -1, np.int64)
     bad = [(j, np.flatnonzero(~f.modal_ok)) for j, f in enumerate(factors)]
     M = sum(b.size for _, b in bad)
-    fa = np.zeros((max(M, 1), nm, nm))
-    fb = np.zeros((max(M, 1), nm))
-    fc = np.zeros((max(M, 1), nm))
+    ft = np.zeros((max(M, 1), nm, nm), complex)
+    fb = np.zeros((max(M, 1), nm), complex)
+    fc = np.zeros((max(M, 1), nm), complex)
     row = 0
     for j, f in enumerate(factors):
         n = f.n
-        poles[:, j, :n] = f.poles
-        res[:, j, :n] = f.residues
+        poles[:, fstart[j]:fstart[j + 1]] = f.poles
+        res[:, fstart[j]:fstart[j + 1]] = f.residues
         d[:, j] = f.D[:, 0, 0]
-        ok[:, j] = f.modal_ok
-        b = bad[j][1]
-        if b.size:
-            sl = slice(row, row + b.size)
-            fa[sl] = -np.eye(nm)
-            fa[sl, :n, :n] = f.A[b]
-            fb[sl, :n] = f.B[b, :, 0]
-            fc[sl, :n] = f.C[b, 0, :]
-            fmap[b, j] = np.arange(row, row + b.size)
-            row += b.size
-    fmap[ok.all(axis=1), 0] = -2
-    return LoopData(poles, res, d, ok, fmap, fa, fb, fc,
+        for k in bad[j][1]:
+            T, Q = scipy.linalg.schur(f.A[k], output="complex")
+            ft[row] = -np.eye(nm)
+            ft[row, :n, :n] = T
+            fb[row, :n] = Q.conj().T @ f.B[k, :, 0]
+            fc[row, :n] = f.C[k, 0, :] @ Q
+            fmap[k, j] = row
+            row += 1
+    fmap[(fmap < 0).all(axis=1), 0] = -2          # marks loops with every factor modal
+    return LoopData(poles, res, fstart, d, fmap, ft, fb, fc,
                     np.ascontiguousarray(np.broadcast_to(np.asarray(tau, float), (N,))))
 
 
 _jit = dict(cache=True, error_model="numpy", fastmath=False)
 
 
-@numba.njit(**_jit)
+@numba.njit(inline="always", **_jit)
 def _sign(x):
     if x > 0.0:
         return 1.0
@@ -134,32 +143,41 @@ def _sign(x):
 
 
 @numba.njit(**_jit)
-def _eval_dense(fa, fb, fc, m, dk, s):
-    """G(s), dG/dw of an ill-conditioned factor by dense solves of (sI - A) x = b."""
-    nm = fa.shape[1]
-    R = -fa[m].astype(np.complex128)
-    for i in range(nm):
-        R[i, i] += s
-    rhs = fb[m].astype(np.complex128)
-    x = np.linalg.solve(R, rhs)
-    x2 = np.linalg.solve(R, x)
+def _schur(ft, fb, fc, m, dk, w, ws):
+    """G(jw), dG/dw of a factor in Schur form: back substitution in (jwI - T) x = Q^H b
+    (``ws``: workspace of shape (2, nm))."""
+    nm = ft.shape[1]
+    s = 1j * w
+    x = ws[0]
+    x2 = ws[1]
+    for i in range(nm - 1, -1, -1):
+        acc = fb[m, i]
+        acc2 = 0j
+        for j in range(i + 1, nm):
+            acc += ft[m, i, j] * x[j]
+        x[i] = acc / (s - ft[m, i, i])
+    for i in range(nm - 1, -1, -1):
+        acc2 = x[i]
+        for j in range(i + 1, nm):
+            acc2 += ft[m, i, j] * x2[j]
+        x2[i] = acc2 / (s - ft[m, i, i])
     G = dk + 0j
-    dG = 0.0 + 0j
+    dG = 0j
     for i in range(nm):
         G += fc[m, i] * x[i]
         dG += fc[m, i] * x2[i]
     return G, -1j * dG
 
 
-@numba.njit(**_jit)
-def _modal(poles, res, dk, k, f, w):
+@numba.njit(inline="always", **_jit)
+def _modal(P, R, dk, lo, hi, w):
     """G_f(jw) and dG_f/dw of a factor in modal form (real arithmetic:
     q = 1/(jw - p) = (a - jb)/(a^2 + b^2), a = -Re p, b = w - Im p)."""
     gr, gi, dr, di = dk, 0.0, 0.0, 0.0
-    for i in range(poles.shape[2]):
-        r = res[k, f, i]
+    for i in range(lo, hi):
+        r = R[i]
         rr, ri = r.real, r.imag
-        p = poles[k, f, i]
+        p = P[i]
         a = -p.real
         b = w - p.imag
         inv = 1.0 / (a * a + b * b)
@@ -172,55 +190,46 @@ def _modal(poles, res, dk, k, f, w):
     return complex(gr, gi), complex(di, -dr)          # dG = -j (dr + j di)
 
 
-@numba.njit(**_jit)
-def _delay(L, dL, t, w):
+@numba.njit(inline="always", **_jit)
+def _ev(E, w):
+    """L(jw) and dL/dw (delay included) of one loop, ``E = (P, R, fstart, d, fmap, ft, fb, fc,
+    tau, workspace)`` its slice of :class:`LoopData` (:func:`_slice`); the factors multiply
+    (product rule for the derivative)."""
+    P, R, fs, dk, mk, ft, fb, fc, t, ws = E
+    nf = fs.size - 1
+    if mk[0] == -2:                     # every factor in modal form (the common case)
+        L, dL = _modal(P, R, dk[0], fs[0], fs[1], w)
+        for f in range(1, nf):
+            G, dG = _modal(P, R, dk[f], fs[f], fs[f + 1], w)
+            dL = dL * G + L * dG
+            L = L * G
+    else:
+        L, dL = 1.0 + 0j, 0.0 + 0j
+        for f in range(nf):
+            if mk[f] < 0:
+                G, dG = _modal(P, R, dk[f], fs[f], fs[f + 1], w)
+            else:
+                G, dG = _schur(ft, fb, fc, mk[f], dk[f], w, ws)
+            dL = dL * G + L * dG
+            L = L * G
     if t != 0.0:
         ph = np.exp(-1j * w * t)
-        return L * ph, (dL - 1j * t * L) * ph
+        dL = (dL - 1j * t * L) * ph
+        L = L * ph
     return L, dL
 
 
 @numba.njit(**_jit)
-def _eval_modal(poles, res, d, tau, k, w):
-    """L(jw), dL/dw for a loop whose factors are all in modal form."""
-    L, dL = _modal(poles, res, d[k, 0], k, 0, w)
-    for f in range(1, poles.shape[1]):
-        G, dG = _modal(poles, res, d[k, f], k, f, w)
-        dL = dL * G + L * dG
-        L = L * G
-    return _delay(L, dL, tau[k], w)
+def _slice(ld, k, ws):
+    poles, res, fstart, d, fmap, ft, fb, fc, tau = ld
+    return (poles[k], res[k], fstart, d[k], fmap[k], ft, fb, fc, tau[k], ws)
 
 
 @numba.njit(**_jit)
-def _eval_mixed(poles, res, d, ok, fmap, fa, fb, fc, tau, k, w):
-    """L(jw), dL/dw when some factor needs dense solves."""
-    L, dL = 1.0 + 0j, 0.0 + 0j
-    for f in range(poles.shape[1]):
-        if ok[k, f]:
-            G, dG = _modal(poles, res, d[k, f], k, f, w)
-        else:
-            G, dG = _eval_dense(fa, fb, fc, fmap[k, f], d[k, f], 1j * w)
-        dL = dL * G + L * dG
-        L = L * G
-    return _delay(L, dL, tau[k], w)
-
-
-@numba.njit(**_jit)
-def ev_modal(poles, res, d, ok, fmap, fa, fb, fc, tau, k, w):
-    """Evaluator for loops whose factors are all in modal form."""
-    return _eval_modal(poles, res, d, tau, k, w)
-
-
-@numba.njit(**_jit)
-def ev_mixed(poles, res, d, ok, fmap, fa, fb, fc, tau, k, w):
-    """Evaluator for any loop (dense solves for the ill-conditioned factors)."""
-    return _eval_mixed(poles, res, d, ok, fmap, fa, fb, fc, tau, k, w)
-
-
-@numba.njit(**_jit)
-def _eval_flat(ev, poles, res, d, ok, fmap, fa, fb, fc, tau, idx, omega, out, dout):
+def _eval_flat(ld, idx, omega, out, dout):
+    ws = np.empty((2, ld[5].shape[1]), np.complex128)
     for j in range(idx.size):
-        out[j], dout[j] = ev(poles, res, d, ok, fmap, fa, fb, fc, tau, idx[j], omega[j])
+        out[j], dout[j] = _ev(_slice(ld, idx[j], ws), omega[j])
 
 
 def eval_flat(ld: LoopData, idx, omega, derivative: bool = False):
@@ -229,16 +238,11 @@ def eval_flat(ld: LoopData, idx, omega, derivative: bool = False):
     omega = np.ascontiguousarray(omega, float)
     out = np.empty(idx.size, complex)
     dout = np.empty(idx.size, complex)
-    fast = ld.fmap[idx, 0] == -2
-    for ev, sel in ((ev_modal, np.flatnonzero(fast)), (ev_mixed, np.flatnonzero(~fast))):
-        if sel.size:
-            o, do = np.empty(sel.size, complex), np.empty(sel.size, complex)
-            _eval_flat(ev, *ld, idx[sel], omega[sel], o, do)
-            out[sel], dout[sel] = o, do
+    _eval_flat(tuple(ld), idx, omega, out, dout)
     return (out, dout) if derivative else out
 
 
-@numba.njit(**_jit)
+@numba.njit(inline="always", **_jit)
 def _hidden(fa, fb, da, db, hx):
     """Cubic-Hermite test for a pair of roots hidden between two samples of equal sign."""
     sa = _sign(fa)
@@ -257,12 +261,12 @@ def _hidden(fa, fb, da, db, hx):
     return lo < 0.5 * min(abs(fa), abs(fb))
 
 
-@numba.njit(**_jit)
+@numba.njit(inline="always", **_jit)
 def _angle(z):
     return math.atan2(z.imag, z.real)
 
 
-@numba.njit(**_jit)
+@numba.njit(inline="always", **_jit)
 def _div(a, b):
     """a / b for complex numbers, NaN (not an exception) when b == 0."""
     if b == 0:
@@ -270,7 +274,7 @@ def _div(a, b):
     return a / b
 
 
-@numba.njit(**_jit)
+@numba.njit(inline="always", **_jit)
 def _log(x):
     """ln x for x >= 0 (-inf at 0, NaN for NaN), without raising."""
     if x > 0.0:
@@ -280,39 +284,81 @@ def _log(x):
     return math.nan
 
 
-@numba.njit(**_jit)
-def _needs_split(wa, wb, La, Lb, dLa, dLb):
-    """True when [wa, wb] must be bisected (see :func:`gnc_slosh._core.margins.refine`)."""
+_LN_FLOOR = math.log(MAG_FLOOR)
+_LN_CEIL = math.log(MAG_CEIL)
+#: Sample record layout (float64[11]): w, ln w, Re L, Im L, Re dL, Im dL, ln|L|, arg(-L),
+#: arg(1 + L), Re(dL/L), Im(dL/L).  Transcendentals are computed once per sample.
+_REC = 11
+
+
+@numba.njit(inline="always", **_jit)
+def _wrap(x):
+    """Angle difference wrapped to [-pi, pi]."""
+    return x - 2.0 * math.pi * math.floor(x / (2.0 * math.pi) + 0.5)
+
+
+@numba.njit(inline="always", **_jit)
+def _record(E, w, buf, i):
+    """Evaluate the loop at ``w`` and fill the sample record ``buf[i]`` (indices, not views:
+    array views cost reference counting in the inner loop)."""
+    L, dL = _ev(E, w)
+    buf[i, 0] = w
+    buf[i, 1] = _log(w)
+    buf[i, 2], buf[i, 3], buf[i, 4], buf[i, 5] = L.real, L.imag, dL.real, dL.imag
+    buf[i, 6] = _log(abs(L))
+    buf[i, 7] = _angle(-L)
+    F = 1.0 + L
+    buf[i, 8] = _angle(F) if F != 0 else math.nan
+    q = _div(dL, L)
+    buf[i, 9], buf[i, 10] = q.real, q.imag
+
+
+@numba.njit(inline="always", **_jit)
+def _copy(src, i, dst, j):
+    for c in range(_REC):
+        dst[j, c] = src[i, c]
+
+
+@numba.njit(inline="always", **_jit)
+def _needs_split(S, ia, ib):
+    r"""True when the interval between sample records ``A`` and ``B`` must be bisected.
+
+    Bisect while the phase of :math:`L` or of :math:`1 + L` turns by more than
+    ``MAX_DPHASE`` or :math:`\ln|L|` changes by more than ``MAX_DLOGMAG`` (while
+    :math:`|L| >` ``MAG_FLOOR``), or a cubic-Hermite interpolant (exact derivatives) of
+    :math:`\ln|L|` or :math:`\arg(-L)` hides a pair of crossings; never above
+    :math:`|L| =` ``MAG_CEIL`` at both ends or below a relative width of :math:`10^{-12}`.
+    """
+    wa, wb = S[ia, 0], S[ib, 0]
     if not (wb > wa * (1 + 1e-12) + 1e-300):
         return False
-    aa, ab = abs(La), abs(Lb)
-    if not (min(aa, ab) < MAG_CEIL):
+    ga, gb = S[ia, 6], S[ib, 6]
+    if not (min(ga, gb) < _LN_CEIL):
         return False
-    big = max(aa, ab) > MAG_FLOOR
-    rot = _angle(_div(Lb, La))
+    big = max(ga, gb) > _LN_FLOOR
+    rot = _wrap(S[ib, 7] - S[ia, 7])
     dph = abs(rot)
-    dmag = abs(_log(ab) - _log(aa)) if aa > 0 and ab > 0 else math.inf
-    dF = abs(_angle(_div(1.0 + Lb, 1.0 + La)))
+    dmag = abs(gb - ga)
+    dF = abs(_wrap(S[ib, 8] - S[ia, 8]))
     if big and (dph > MAX_DPHASE or dmag > MAX_DLOGMAG):
         return True
     if dF > MAX_DPHASE:
         return True
     if big and not math.isfinite(dph):
         return True
-    hx = _log(wb / wa) if wa > 0 else math.inf
+    hx = S[ib, 1] - S[ia, 1]
     if not math.isfinite(hx):
         return False
-    qa, qb = _div(dLa, La), _div(dLb, Lb)
-    if _hidden(_log(aa), _log(ab), wa * qa.real, wb * qb.real, hx):
+    if _hidden(ga, gb, wa * S[ia, 9], wb * S[ib, 9], hx):
         return True
-    ha = _angle(-La)
-    return big and _hidden(ha, ha + rot, wa * qa.imag, wb * qb.imag, hx)
+    ha = S[ia, 7]
+    return big and _hidden(ha, ha + rot, wa * S[ia, 10], wb * S[ib, 10], hx)
 
 
 @numba.njit(**_jit)
-def _fun(ev, poles, res, d, ok, fmap, fa, fb, fc, tau, k, w, kind):
+def _fun(E, w, kind):
     """ln|L| (kind 0) or arg(-L) (kind 1) and its omega-derivative."""
-    L, dL = ev(poles, res, d, ok, fmap, fa, fb, fc, tau, k, w)
+    L, dL = _ev(E, w)
     q = _div(dL, L)
     if kind == 0:
         return _log(abs(L)), q.real
@@ -320,19 +366,24 @@ def _fun(ev, poles, res, d, ok, fmap, fa, fb, fc, tau, k, w, kind):
 
 
 @numba.njit(**_jit)
-def _newton(ev, poles, res, d, ok, fmap, fa, fb, fc, tau, k, a, b, ya, yb, kind):
-    """Safeguarded Newton on a bracket with a sign change; best iterate and its residual."""
+def _newton(E, a, b, ya, yb, kind):
+    r"""Safeguarded Newton on a bracket with a sign change; best iterate and its residual.
+
+    Stops when the Newton step falls below ``1e-14`` of the iterate (rounding level of
+    :math:`\ln|L|` and :math:`\arg L`: smaller steps only wander inside the noise, and would
+    fall outside the bracket and trigger needless bisections).
+    """
     x = a if abs(ya) < abs(yb) else b
-    fx, dfx = _fun(ev, poles, res, d, ok, fmap, fa, fb, fc, tau, k, x, kind)
+    fx, dfx = _fun(E, x, kind)
     xbest, fbest = x, fx
     for _ in range(NEWTON_ITERS):
         step = fx / dfx
-        if fx == 0.0 or abs(step) <= 2e-16 * abs(x) or b - a <= 4e-16 * b:
+        if fx == 0.0 or abs(step) <= 1e-14 * abs(x) or b - a <= 4e-16 * b:
             break
         xn = x - step
         if not math.isfinite(xn) or xn <= a or xn >= b:
             xn = 0.5 * (a + b)
-        fn, dfn = _fun(ev, poles, res, d, ok, fmap, fa, fb, fc, tau, k, xn, kind)
+        fn, dfn = _fun(E, xn, kind)
         if _sign(fn) == _sign(ya):
             a, ya = xn, fn
         else:
@@ -343,132 +394,127 @@ def _newton(ev, poles, res, d, ok, fmap, fa, fb, fc, tau, k, a, b, ya, yb, kind)
     return xbest, fbest
 
 
-@numba.njit(**_jit)
+@numba.njit(inline="always", **_jit)
 def _disk_value(L, c):
     v = abs(_div(1.0 + 0j, 1.0 + L) + c)
     return math.inf if math.isnan(v) else v
 
 
 @numba.njit(**_jit)
-def _golden(ev, poles, res, d, ok, fmap, fa, fb, fc, tau, k, a, b, c):
+def _golden(E, a, b, c):
     """Golden-section maximisation of |1/(1+L) + c| on [a, b]; (max, argmax)."""
     gr = 0.5 * (math.sqrt(5.0) - 1)
     x1 = b - gr * (b - a)
     x2 = a + gr * (b - a)
-    f1 = _disk_value(ev(poles, res, d, ok, fmap, fa, fb, fc, tau, k, x1)[0], c)
-    f2 = _disk_value(ev(poles, res, d, ok, fmap, fa, fb, fc, tau, k, x2)[0], c)
+    f1 = _disk_value(_ev(E, x1)[0], c)
+    f2 = _disk_value(_ev(E, x2)[0], c)
     for _ in range(GOLDEN_ITERS):
         if f1 > f2:
             b = x2
             x2, f2 = x1, f1
             x1 = b - gr * (b - a)
-            f1 = _disk_value(ev(poles, res, d, ok, fmap, fa, fb, fc, tau, k, x1)[0], c)
+            f1 = _disk_value(_ev(E, x1)[0], c)
         else:
             a = x1
             x1, f1 = x2, f2
             x2 = a + gr * (b - a)
-            f2 = _disk_value(ev(poles, res, d, ok, fmap, fa, fb, fc, tau, k, x2)[0], c)
+            f2 = _disk_value(_ev(E, x2)[0], c)
     return (f1, x1) if f1 > f2 else (f2, x2)
 
 
+@numba.njit(**_jit)
+def _crossing(E, S, ia, ib, kind, ws, Ls, k, n):
+    """Refine a sign change of ln|L| (kind 0) or arg(-L) (kind 1) between records ``S[ia]``
+    and ``S[ib]`` and store it in row ``k`` of ``ws``/``Ls`` (count ``n``); new count."""
+    col = 6 + kind
+    ya, yb = S[ia, col], S[ib, col]
+    if not (math.isfinite(ya) and math.isfinite(yb)) or _sign(ya) == _sign(yb):
+        return n
+    if kind == 1 and not (abs(yb - ya) < math.pi and S[ia, 6] > -math.inf
+                          and S[ib, 6] > -math.inf):
+        return n
+    x, fx = _newton(E, S[ia, 0], S[ib, 0], ya, yb, kind)
+    if not (math.isfinite(fx) and abs(fx) < ROOT_TOL):
+        return n
+    maxc = ws.shape[1]
+    if n > 0 and abs(x - ws[k, min(n, maxc) - 1]) <= 1e-10 * x:
+        return n
+    if n < maxc:
+        ws[k, n] = x
+        Ls[k, n] = _ev(E, x)[0]
+    return n + 1
+
+
 @numba.njit(parallel=True, **_jit)
-def _scan(ev, rows, poles, res, d, ok, fmap, fa, fb, fc, tau, start, grid, cdisk, keep,
+def _scan(ld, start, grid, cdisk, keep,
           gc_w, gc_L, gc_n, pc_w, pc_L, pc_n, wind, ends, disk, disk_w, n_samp, resp_w, resp_L):
-    maxc = gc_w.shape[1]
     nc = cdisk.size
-    for jr in numba.prange(rows.size):
-        k = rows[jr]
+    nm = ld[5].shape[1]
+    for k in numba.prange(start.size - 1):
+        E = _slice(ld, k, np.empty((2, nm), np.complex128))
         i0, i1 = start[k], start[k + 1]
         ng = i1 - i0
-        # values at the initial grid
-        Lg = np.empty(ng, np.complex128)
-        dLg = np.empty(ng, np.complex128)
+        if ng == 0:
+            continue
+        rec = np.empty((ng, _REC))
         for j in range(ng):
-            Lg[j], dLg[j] = ev(poles, res, d, ok, fmap, fa, fb, fc, tau, k, grid[i0 + j])
-        # depth-first bisection stack
-        sa = np.empty(_STACK)
-        sb = np.empty(_STACK)
-        sLa = np.empty(_STACK, np.complex128)
-        sLb = np.empty(_STACK, np.complex128)
-        sdA = np.empty(_STACK, np.complex128)
-        sdB = np.empty(_STACK, np.complex128)
-        sdep = np.empty(_STACK, np.int64)
+            _record(E, grid[i0 + j], rec, j)
+        # depth-first bisection stack: entry t = records 2t (left end), 2t + 1 (right end)
+        st = np.empty((2 * _STACK, _REC))
+        dep = np.empty(_STACK, np.int64)
         budget = MAX_SAMPLES
-        ngc, npc, ns = 0, 0, 0
+        ngc, npc = 0, 0
         W = 0.0
-        best = np.full(nc, -math.inf)
-        bw = np.zeros(nc)
-        bl = np.zeros(nc)
-        br = np.zeros(nc)
-        pend = np.zeros(nc, np.bool_)
-        w_prev = grid[i0] if ng else 0.0
-        for j in range(ng):
-            # every sample in ascending order passes through here (``wc``, ``Lc``)
-            if j == 0:
-                wc, Lc = grid[i0], Lg[0]
-                for ci in range(nc):
-                    v = _disk_value(Lc, cdisk[ci])
-                    best[ci], bw[ci], bl[ci], br[ci], pend[ci] = v, wc, wc, wc, True
-                if keep:
-                    resp_w[k, 0], resp_L[k, 0] = wc, Lc
-                ns = 1
-                ends[k, 0], ends[k, 1] = Lc, Lc
-                ends[k, 3] = wc
-                ends[k, 4] = wc
-                continue
-            top = 0
-            sa[0], sb[0] = grid[i0 + j - 1], grid[i0 + j]
-            sLa[0], sLb[0], sdA[0], sdB[0] = Lg[j - 1], Lg[j], dLg[j - 1], dLg[j]
-            sdep[0] = 0
+        best = np.empty(nc)
+        bw = np.empty(nc)
+        bl = np.empty(nc)
+        br = np.empty(nc)
+        pend = np.empty(nc, np.bool_)
+        L0 = complex(rec[0, 2], rec[0, 3])
+        for ci in range(nc):
+            best[ci] = _disk_value(L0, cdisk[ci])
+            bw[ci], bl[ci], br[ci], pend[ci] = rec[0, 0], rec[0, 0], rec[0, 0], True
+        if keep:
+            resp_w[k, 0], resp_L[k, 0] = rec[0, 0], L0
+        ns = 1
+        ends[k, 0], ends[k, 1], ends[k, 2] = L0, L0, L0
+        ends[k, 3], ends[k, 4] = rec[0, 0], rec[0, 0]
+        for j in range(1, ng):
+            _copy(rec, j - 1, st, 0)
+            _copy(rec, j, st, 1)
+            dep[0] = 0
             top = 1
             while top > 0:
                 top -= 1
-                a, b = sa[top], sb[top]
-                La, Lb, dA, dB, dep = sLa[top], sLb[top], sdA[top], sdB[top], sdep[top]
-                if dep < MAX_DEPTH and budget > 0 and _needs_split(a, b, La, Lb, dA, dB):
+                ia, ib = 2 * top, 2 * top + 1
+                dp = dep[top]
+                if dp < MAX_DEPTH and budget > 0 and _needs_split(st, ia, ib):
+                    a, b = st[ia, 0], st[ib, 0]
                     m = math.sqrt(a * b) if a > 0 else 0.5 * b
-                    Lm, dM = ev(poles, res, d, ok, fmap, fa, fb, fc, tau, k, m)
                     budget -= 1
-                    # right half below left half: the left one is popped first
-                    sa[top], sb[top], sLa[top], sLb[top] = m, b, Lm, Lb
-                    sdA[top], sdB[top], sdep[top] = dM, dB, dep + 1
-                    sa[top + 1], sb[top + 1], sLa[top + 1], sLb[top + 1] = a, m, La, Lm
-                    sdA[top + 1], sdB[top + 1], sdep[top + 1] = dA, dM, dep + 1
+                    # [a, m] goes on top of [m, b] so that samples come out in ascending order
+                    _copy(st, ia, st, ia + 2)
+                    _record(E, m, st, ib + 2)
+                    _copy(st, ib + 2, st, ia)
+                    dep[top] = dp + 1
+                    dep[top + 1] = dp + 1
                     top += 2
                     continue
-                # accepted interval [a, b]: crossings, winding, disk peak
-                Fa, Fb = 1.0 + La, 1.0 + Lb
-                dw = _angle(_div(Fb, Fa))
-                if math.isfinite(dw):
-                    W += dw
-                else:
-                    W = math.nan
-                ga, gb = _log(abs(La)), _log(abs(Lb))
-                if math.isfinite(ga) and math.isfinite(gb) and _sign(ga) != _sign(gb):
-                    x, fx = _newton(ev, poles, res, d, ok, fmap, fa, fb, fc, tau, k, a, b, ga, gb, 0)
-                    if math.isfinite(fx) and abs(fx) < ROOT_TOL and \
-                            not (ngc > 0 and abs(x - gc_w[k, min(ngc, maxc) - 1]) <= 1e-10 * x):
-                        if ngc < maxc:
-                            gc_w[k, ngc] = x
-                            gc_L[k, ngc] = ev(poles, res, d, ok, fmap, fa, fb, fc, tau, k, x)[0]
-                        ngc += 1
-                ha, hb = _angle(-La), _angle(-Lb)
-                if _sign(ha) != _sign(hb) and abs(hb - ha) < math.pi and abs(La) > 0 \
-                        and abs(Lb) > 0:
-                    x, fx = _newton(ev, poles, res, d, ok, fmap, fa, fb, fc, tau, k, a, b, ha, hb, 1)
-                    if math.isfinite(fx) and abs(fx) < ROOT_TOL and \
-                            not (npc > 0 and abs(x - pc_w[k, min(npc, maxc) - 1]) <= 1e-10 * x):
-                        if npc < maxc:
-                            pc_w[k, npc] = x
-                            pc_L[k, npc] = ev(poles, res, d, ok, fmap, fa, fb, fc, tau, k, x)[0]
-                        npc += 1
+                # accepted interval: winding of 1 + L, crossings, disk peaks, samples
+                W += _wrap(st[ib, 8] - st[ia, 8])
+                if _sign(st[ia, 6]) != _sign(st[ib, 6]):
+                    ngc = _crossing(E, st, ia, ib, 0, gc_w, gc_L, k, ngc)
+                if _sign(st[ia, 7]) != _sign(st[ib, 7]):
+                    npc = _crossing(E, st, ia, ib, 1, pc_w, pc_L, k, npc)
+                b = st[ib, 0]
+                Lb = complex(st[ib, 2], st[ib, 3])
                 for ci in range(nc):
-                    v = _disk_value(Lb, cdisk[ci])
                     if pend[ci]:
                         br[ci] = b
                         pend[ci] = False
+                    v = _disk_value(Lb, cdisk[ci])
                     if v > best[ci]:
-                        best[ci], bw[ci], bl[ci], br[ci], pend[ci] = v, b, a, b, True
+                        best[ci], bw[ci], bl[ci], br[ci], pend[ci] = v, b, st[ia, 0], b, True
                 if keep and ns < resp_w.shape[1]:
                     resp_w[k, ns], resp_L[k, ns] = b, Lb
                 if ns == 1:
@@ -481,8 +527,7 @@ def _scan(ev, rows, poles, res, d, ok, fmap, fa, fb, fc, tau, start, grid, cdisk
         for ci in range(nc):
             disk_w[k, ci] = bw[ci]
             if ng > 1 and br[ci] > bl[ci]:
-                v, x = _golden(ev, poles, res, d, ok, fmap, fa, fb, fc, tau, k, bl[ci], br[ci],
-                               cdisk[ci])
+                v, x = _golden(E, bl[ci], br[ci], cdisk[ci])
                 if v > best[ci]:
                     best[ci] = v
                     disk_w[k, ci] = x
@@ -531,12 +576,9 @@ def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 6
     width = int(np.max(np.diff(start), initial=0)) + MAX_SAMPLES + 1 if keep else 1
     resp_w = np.zeros((N if keep else 1, width))
     resp_L = np.zeros((N if keep else 1, width), complex)
-    fast = ld.fmap[:, 0] == -2
-    for ev, rows in ((ev_modal, np.flatnonzero(fast)), (ev_mixed, np.flatnonzero(~fast))):
-        if rows.size:
-            _scan(ev, rows, *ld, np.ascontiguousarray(start, np.int64),
-                  np.ascontiguousarray(grid, float), cd, keep, gc_w, gc_L, gc_n, pc_w, pc_L,
-                  pc_n, wind, ends, disk, disk_w, n_samp, resp_w, resp_L)
+    _scan(tuple(ld), np.ascontiguousarray(start, np.int64), np.ascontiguousarray(grid, float),
+          cd, keep, gc_w, gc_L, gc_n, pc_w, pc_L, pc_n, wind, ends, disk, disk_w, n_samp,
+          resp_w, resp_L)
     out = dict(wind=wind, L_first=ends[:, 0], L_second=ends[:, 1], L_last=ends[:, 2],
                w_first=ends[:, 3].real, w_second=ends[:, 4].real, disk=disk, disk_w=disk_w,
                n_samples=n_samp, overflow=(gc_n > maxc) | (pc_n > maxc))

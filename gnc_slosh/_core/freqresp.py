@@ -18,10 +18,42 @@ Stacks: ``A`` has shape ``(..., n, n)``, ``B`` ``(..., n, m)``, ``C``
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 import scipy.linalg
 
-__all__ = ["ModalData", "modal_data", "freqresp", "siso_eval", "siso_zeros", "hinf_norm_ss"]
+__all__ = ["ModalData", "modal_data", "freqresp", "siso_eval", "siso_zeros", "hinf_norm_ss",
+           "stacked"]
+
+#: Worker threads for stacked LAPACK calls (numpy's batched linalg releases the GIL); set
+#: the environment variable ``GNC_SLOSH_THREADS`` to override (1: no threads).
+THREADS = max(1, int(os.environ.get("GNC_SLOSH_THREADS", min(os.cpu_count() or 1, 8))))
+_MIN_CHUNK = 256
+_pool = None
+
+
+def stacked(fn, *arrays):
+    """Apply a batched numpy function to stacks split over ``THREADS`` worker threads.
+
+    ``fn(*chunks)`` must act independently on the leading axis of every array and return an
+    array or a tuple of arrays with that leading axis; the results are concatenated.  Small
+    stacks (or ``THREADS == 1``) are processed in the calling thread.
+    """
+    global _pool
+    N = arrays[0].shape[0]
+    nt = min(THREADS, N // _MIN_CHUNK)
+    if nt <= 1:
+        return fn(*arrays)
+    if _pool is None:
+        _pool = ThreadPoolExecutor(THREADS, thread_name_prefix="gnc_slosh")
+    edges = np.linspace(0, N, nt + 1).astype(int)
+    parts = list(_pool.map(lambda i: fn(*(a[edges[i]:edges[i + 1]] for a in arrays)),
+                           range(nt)))
+    if isinstance(parts[0], tuple):
+        return tuple(np.concatenate([p[j] for p in parts]) for j in range(len(parts[0])))
+    return np.concatenate(parts)
 
 #: Largest eigenvector-matrix condition number for which the modal form is used.
 COND_MAX = 1e6
@@ -115,10 +147,10 @@ def modal_data(A, B, C, D, *, cond_max: float = COND_MAX) -> ModalData:
         z = np.zeros((N, 0))
         return ModalData(A, B, C, D, z.astype(complex), np.zeros((N, p, 0), complex),
                          np.zeros((N, 0, m), complex), np.ones(N, bool), shape)
-    lam, V = np.linalg.eig(A)
+    lam, V = stacked(np.linalg.eig, A)
     with np.errstate(all="ignore"):
         try:
-            Vinv = np.linalg.inv(V)
+            Vinv = stacked(np.linalg.inv, V)
             cond = np.linalg.norm(Vinv, axis=(-2, -1)) * np.sqrt(n) / n
         except np.linalg.LinAlgError:
             Vinv = np.zeros_like(V)
@@ -271,10 +303,11 @@ def siso_zeros(A, B, C, D, *, shift=None, poles=None):
         sig = (fac * rho if fac is not None else np.full(N, float(shift)))[:, None, None]
         with np.errstate(all="ignore"):
             try:
-                K = np.linalg.solve(M - sig * E, np.broadcast_to(E, M.shape))
+                K = stacked(lambda Mc, sc: np.linalg.eigvals(np.linalg.solve(
+                    Mc - sc * E, np.broadcast_to(E, Mc.shape))), M, sig)
             except np.linalg.LinAlgError:
                 continue
-            mu = np.linalg.eigvals(K)
+            mu = K
             z = sig[:, :, 0] + 1.0 / mu
         z = np.where(np.isfinite(z) & (np.abs(z) < 1e8 * rho[:, None]), z, np.nan)
         # keep the n smallest-magnitude entries (the pencil has n + 1 eigenvalues)

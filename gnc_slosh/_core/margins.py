@@ -19,7 +19,7 @@ import numpy as np
 
 from . import _loopscan
 from ._loopscan import MAG_FLOOR, MAX_DLOGMAG, MAX_DPHASE  # noqa: F401  (re-exported)
-from .freqresp import ModalData, siso_zeros
+from .freqresp import ModalData, siso_zeros, stacked
 
 __all__ = ["pole_classes", "initial_grid", "extend_grid", "loop_margin_kernel"]
 
@@ -324,7 +324,7 @@ def loop_margin_kernel(factors, tau, *, omega_user=None, skew=0.0, eig_check=Tru
         k = np.flatnonzero(1.0 + Dl != 0)
         if A.shape[-1]:
             Acl = A[k] - B[k] @ C[k] / (1.0 + Dl[k])[:, None, None]
-            ev = np.linalg.eigvals(Acl)
+            ev = stacked(np.linalg.eigvals, Acl)
             rho = np.maximum(1.0, np.max(np.abs(ev), axis=-1))[:, None]
             # closed-loop eigenvalues at the origin (an integrator the loop does not see, e.g.
             # drift position without drift feedback) are marginal, not counted as unstable

@@ -28,10 +28,10 @@ import numpy as np
 from .. import conventions as cv
 from ..description.controller import Controller
 from ..errors import InputError
-from .margins import MarginStack, loop_margins_stack
+from .margins import MarginStack, loop_margins_stack, series_margins_stack
 
 __all__ = ["LoopTransfer", "section_matrices", "controller_matrices", "controller_model",
-           "actuator_model", "loop_transfer", "loop_matrices", "sensor_loop_matrices",
+           "actuator_model", "loop_transfer", "loop_matrices", "loop_factors", "sensor_loop_matrices",
            "controller_margins", "SENSORS"]
 
 #: Plant outputs fed back, in the order of the gain vector (attitude, rate, drift, drift rate).
@@ -176,6 +176,35 @@ def loop_matrices(plant_A, plant_B, plant_C, plant_D, ctrl: Controller, times):
     """
     return _series((np.asarray(plant_A), np.asarray(plant_B), np.asarray(plant_C),
                     np.asarray(plant_D)), controller_matrices(ctrl, times))
+
+
+def loop_factors(plant_A, plant_B, plant_C, plant_D, ctrl: Controller, times):
+    """The loop broken at ``delta_tvc`` as a list of SISO series factors (stacks over times).
+
+    Parameters
+    ----------
+    plant_A, plant_B, plant_C, plant_D, ctrl, times
+        As in :func:`loop_matrices`.
+
+    Returns
+    -------
+    list of tuple
+        ``[(A, B, C, D), ...]``: the plant with the scheduled gains applied
+        (:math:`K P_y`, SISO), then each filter section, then the actuator (if any); their
+        series connection is :func:`loop_matrices` (negative-feedback convention, pure delay
+        not included).  For :func:`gnc_slosh.analysis.series_margins_stack`.
+    """
+    t = np.atleast_1d(np.asarray(times, float))
+    K = ctrl.gains.at(t)[:, None, :]                            # (N, 1, 4)
+    A, B = np.asarray(plant_A, float), np.asarray(plant_B, float)
+    out = [(A, B, K @ np.asarray(plant_C, float), K @ np.asarray(plant_D, float))]
+    for f in ctrl.filters:
+        p = f.at(t)
+        out.append(section_matrices(p[:, 0], p[:, 1], p[:, 2], p[:, 3]))
+    if ctrl.actuator is not None:
+        N = t.size
+        out.append(tuple(np.broadcast_to(m, (N,) + m.shape) for m in _actuator_matrices(ctrl)))
+    return out
 
 
 def _check_break_at(break_at, source):
@@ -403,9 +432,10 @@ def controller_margins(vehicle, ctrl: Controller, times=None, *, omega=None,
     parts = []
     for n, (ii, A, B, C, D) in _plant_stacks(vehicle, t).items():
         if j < 0:
-            LA, LB, LC, LD = loop_matrices(A, B, C, D, ctrl, t[ii])
+            res = series_margins_stack(loop_factors(A, B, C, D, ctrl, t[ii]), delay=ctrl.delay,
+                                       omega=omega, skew=skew)
         else:
             LA, LB, LC, LD = sensor_loop_matrices(A, B, C, D, ctrl, t[ii], break_at)
-        parts.append((ii, loop_margins_stack(LA, LB, LC, LD, delay=ctrl.delay, omega=omega,
-                                             skew=skew)))
+            res = loop_margins_stack(LA, LB, LC, LD, delay=ctrl.delay, omega=omega, skew=skew)
+        parts.append((ii, res))
     return _merge_stacks(parts, t.size, skew, t)

@@ -24,6 +24,7 @@ from .._core.margins import loop_margin_kernel
 from ..errors import InputError
 
 __all__ = ["LoopMargins", "MarginStack", "loop_margins", "loop_margins_stack",
+           "series_margins_stack",
            "trajectory_margins", "point_response"]
 
 
@@ -346,6 +347,11 @@ def loop_margins_stack(A, B, C, D, *, delay=0.0, omega=None, skew: float = 0.0,
     md = modal_data(A, B, C, D)
     r = loop_margin_kernel(md, tau, omega_user=w, skew=skew, eig_check=eig_check,
                            keep_response=keep_response)
+    return _stack_result(r, tau, skew, times)
+
+
+def _stack_result(r, tau, skew, times) -> MarginStack:
+    """MarginStack from the kernel's dictionary."""
     t = None if times is None else np.asarray(times, float).ravel()
     return MarginStack(
         gain_margin_upper=r["gm_upper"], gain_margin_lower=r["gm_lower"], phase_margin=r["pm"],
@@ -356,6 +362,51 @@ def loop_margins_stack(A, B, C, D, *, delay=0.0, omega=None, skew: float = 0.0,
                                             r["z_eig"]),
         nyquist_encirclements=r["nyq_cw"], gain_crossovers=r["gc"], phase_crossovers=r["pc"],
         delay=tau, skew=skew, times=t, response=r["grid"])
+
+
+def series_margins_stack(factors, *, delay=0.0, omega=None, skew: float = 0.0, times=None,
+                         keep_response: bool = True, eig_check: bool = True) -> MarginStack:
+    r"""Margins of a stack of SISO loops given as a series connection of SISO factors.
+
+    Parameters
+    ----------
+    factors : sequence of tuple
+        ``[(A1, B1, C1, D1), (A2, B2, C2, D2), ...]``, each a SISO stack as in
+        :func:`loop_margins_stack` with a common stack shape ``(N,)``; the loop is the
+        product :math:`L = G_m \cdots G_2 G_1` (``G_1`` applied first), e.g. plant with the
+        controller gains, filter sections, actuator.
+    delay, omega, skew, times, keep_response, eig_check
+        As in :func:`loop_margins_stack`.
+
+    Returns
+    -------
+    MarginStack
+
+    Notes
+    -----
+    The same engine as :func:`loop_margins_stack`, with the frequency response evaluated as
+    :math:`L(j\omega) = \prod_f G_f(j\omega)` from the modal form of each factor: one
+    eigenproblem per factor instead of one of the whole series connection (for a plant of
+    ``n`` states with second-order filter and actuator sections, :math:`n^3` instead of
+    :math:`(n + 2k)^3`), and the poles and zeros that shape the grid are the union of the
+    factors'.  The result equals :func:`loop_margins_stack` of the series connection
+    (tested); the closed-loop eigenvalues of ``eig_check`` use the series connection.
+    """
+    src = "series_margins_stack"
+    factors = list(factors)
+    if not factors:
+        raise InputError(src, "factors", [], "at least one factor is needed")
+    checked = [_check_stack(*f, delay, src) for f in factors]
+    shapes = {c[5] for c in checked}
+    if len(shapes) != 1:
+        raise InputError(src, "factors", sorted(shapes), "factors must share one stack shape")
+    tau = checked[0][4]
+    w = _check_omega(omega, src)
+    skew = _check_real(skew, src, "skew")
+    mds = [modal_data(*c[:4]) for c in checked]
+    r = loop_margin_kernel(mds, tau, omega_user=w, skew=skew, eig_check=eig_check,
+                           keep_response=keep_response)
+    return _stack_result(r, tau, skew, times)
 
 
 def loop_margins(L, *, delay: float = 0.0, omega=None, skew: float = 0.0) -> LoopMargins:

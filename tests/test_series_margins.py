@@ -1,0 +1,111 @@
+"""Margins of loops given as series factors, the Schur fallback, degenerate loops."""
+
+import math
+
+import control
+import numpy as np
+import pytest
+
+from gnc_slosh.analysis import loop_margins, loop_margins_stack
+from gnc_slosh.analysis.loop import _plant_stacks, loop_factors, loop_matrices
+from gnc_slosh.analysis.margins import series_margins_stack
+from gnc_slosh.description import load_vehicle
+from gnc_slosh.description.controller import load_controller
+from gnc_slosh.errors import InputError
+
+FIELDS = ("gain_margin_upper", "gain_margin_lower", "phase_margin", "delay_margin",
+          "disk_margin")
+
+
+def _ss(sys):
+    return tuple(np.asarray(m, float)[None] for m in (sys.A, sys.B, sys.C, sys.D))
+
+
+@pytest.mark.parametrize("name", ["expendable", "demonstrator"])
+def test_series_factors_equal_dense_series_connection(name):
+    v = load_vehicle(f"vehicles/{name}.toml")
+    c = load_controller(f"vehicles/{name}_controller.toml")
+    t0, t1 = v.trajectory.span
+    times = np.linspace(t0, t1, 40)
+    for n, (ii, A, B, C, D) in _plant_stacks(v, times).items():
+        F = loop_factors(A, B, C, D, c, times[ii])
+        LA, LB, LC, LD = loop_matrices(A, B, C, D, c, times[ii])
+        dense = loop_margins_stack(LA, LB, LC, LD, delay=c.delay)
+        fact = series_margins_stack(F, delay=c.delay)
+        assert fact.consistent.all()
+        # the dense 18-state eigenproblem spreads the rigid-body double integrators at lift-off
+        # (V = 0) to |lambda| ~ 3e-5 and may count some as unstable: such points are flagged
+        # inconsistent; there, the factored verdict is checked against the closed-loop
+        # eigenvalues of the series connection (delay-free part) computed here
+        ok = dense.consistent
+        assert ok.sum() >= len(ok) - 2
+        for k in np.flatnonzero(~ok):
+            Acl = LA[k] - LB[k] @ LC[k] / (1.0 + LD[k, 0, 0])
+            ev = np.linalg.eigvals(Acl)
+            assert fact.closed_loop_stable[k] == bool(np.all((ev.real < 1e-6) | (abs(ev) < 1e-4)))
+        np.testing.assert_array_equal(dense.closed_loop_stable[ok], fact.closed_loop_stable[ok])
+        for f in FIELDS:
+            a, b = getattr(dense, f)[ok], getattr(fact, f)[ok]
+            np.testing.assert_allclose(b, a, rtol=1e-8, atol=0, err_msg=f)
+        for attr in ("gain_crossovers", "phase_crossovers"):
+            (ia, wa, _), (ib, wb, _) = getattr(dense, attr), getattr(fact, attr)
+            ka, kb = np.isin(ia, np.flatnonzero(ok)), np.isin(ib, np.flatnonzero(ok))
+            np.testing.assert_array_equal(ia[ka], ib[kb])
+            np.testing.assert_allclose(wb[kb], wa[ka], rtol=1e-9)
+
+
+def test_series_of_analytic_factors():
+    # L = 4/(s (s+1)) * 1/(s/10 + 1): phase crossover where 90 + atan(w) + atan(w/10) = 180 deg
+    G1 = control.ss(control.tf([4.0], [1.0, 1.0, 0.0]))
+    G2 = control.ss(control.tf([1.0], [0.1, 1.0]))
+    m = series_margins_stack([_ss(G1), _ss(G2)]).point(0)
+    wpc = math.sqrt(10.0)                      # atan(w) + atan(w/10) = 90 deg -> w^2 = 10
+    assert m.phase_crossover_omega[-1] == pytest.approx(wpc, rel=1e-10)
+    gm = wpc * math.sqrt(1 + wpc**2) * math.sqrt(1 + 0.01 * wpc**2) / 4.0
+    assert m.gain_margin_upper == pytest.approx(gm, rel=1e-10)
+    ref = loop_margins(G2 * G1)
+    assert m.phase_margin == pytest.approx(ref.phase_margin, rel=1e-10)
+
+
+def test_defective_factor_uses_schur_form():
+    # k (1 + T s)/s^2 realised with a Jordan block at 0: eigenvectors are singular, the factor
+    # is evaluated by back substitution in its Schur form.  |L| = 1 at w^4 = k^2 (1 + T^2 w^2),
+    # phase margin atan(T w) (closed forms).
+    k, T = 2.0, 0.8
+    A = np.array([[0.0, 1.0], [0.0, 0.0]])
+    B = np.array([[0.0], [1.0]])
+    C = np.array([[k, k * T]])
+    m = loop_margins(control.ss(A, B, C, [[0.0]]))
+    w2 = 0.5 * (k**2 * T**2 + math.sqrt(k**4 * T**4 + 4 * k**2))
+    wc = math.sqrt(w2)
+    assert m.gain_crossover_omega == pytest.approx([wc], rel=1e-10)
+    assert m.phase_margin == pytest.approx(math.atan(T * wc), rel=1e-10)
+    assert m.closed_loop_stable
+
+
+def test_identically_zero_loop_has_infinite_margins():
+    m = loop_margins(control.ss([[-1.0]], [[0.0]], [[1.0]], [[0.0]]))
+    assert m.closed_loop_stable
+    assert m.gain_margin_upper == math.inf and m.phase_margin == math.inf
+    assert m.gain_crossover_omega.size == 0 and m.phase_crossover_omega.size == 0
+
+
+def test_nyquist_only_stability_matches_eigenvalue_check():
+    v = load_vehicle("vehicles/expendable.toml")
+    c = load_controller("vehicles/expendable_controller.toml")
+    times = np.linspace(*v.trajectory.span, 25)
+    for n, (ii, A, B, C, D) in _plant_stacks(v, times).items():
+        F = loop_factors(A, B, C, D, c, times[ii])
+        a = series_margins_stack(F, delay=c.delay, eig_check=True)
+        b = series_margins_stack(F, delay=c.delay, eig_check=False)
+        np.testing.assert_array_equal(a.closed_loop_stable, b.closed_loop_stable)
+        assert np.all(np.isnan(b.closed_loop_unstable_poles) | (b.closed_loop_unstable_poles >= 0))
+
+
+def test_series_bad_input():
+    with pytest.raises(InputError, match="factors"):
+        series_margins_stack([])
+    G = _ss(control.ss(control.tf([1.0], [1.0, 1.0])))
+    G2 = tuple(np.repeat(m, 2, axis=0) for m in G)
+    with pytest.raises(InputError, match="stack shape"):
+        series_margins_stack([G, G2])
