@@ -109,6 +109,26 @@ class ModalData:
                          (len(np.atleast_1d(keep)),))
 
 
+def _modal_parts(A, B, C):
+    """Eigenvalues, C V, V^-1 B and the condition number of V for a stack (one thread)."""
+    N, n = A.shape[0], A.shape[-1]
+    lam, V = np.linalg.eig(A)
+    with np.errstate(all="ignore"):
+        try:
+            Vinv = np.linalg.inv(V)
+            cond = np.linalg.norm(Vinv, axis=(-2, -1)) * np.sqrt(n) / n
+        except np.linalg.LinAlgError:
+            Vinv = np.zeros_like(V)
+            cond = np.full(N, np.inf)
+            for k in range(N):  # only reached when some V is exactly singular
+                try:
+                    Vinv[k] = np.linalg.inv(V[k])
+                    cond[k] = np.linalg.norm(Vinv[k]) * np.sqrt(n) / n
+                except np.linalg.LinAlgError:
+                    pass
+        return lam, C @ V, Vinv @ B, cond
+
+
 def modal_data(A, B, C, D, *, cond_max: float = COND_MAX) -> ModalData:
     r"""Eigen-decompose a stack of systems for fast frequency-response evaluation.
 
@@ -147,25 +167,9 @@ def modal_data(A, B, C, D, *, cond_max: float = COND_MAX) -> ModalData:
         z = np.zeros((N, 0))
         return ModalData(A, B, C, D, z.astype(complex), np.zeros((N, p, 0), complex),
                          np.zeros((N, 0, m), complex), np.ones(N, bool), shape)
-    lam, V = stacked(np.linalg.eig, A)
-    with np.errstate(all="ignore"):
-        try:
-            Vinv = stacked(np.linalg.inv, V)
-            cond = np.linalg.norm(Vinv, axis=(-2, -1)) * np.sqrt(n) / n
-        except np.linalg.LinAlgError:
-            Vinv = np.zeros_like(V)
-            cond = np.full(N, np.inf)
-            for k in range(N):  # only reached when some V is exactly singular
-                try:
-                    Vinv[k] = np.linalg.inv(V[k])
-                    cond[k] = np.linalg.norm(Vinv[k]) * np.sqrt(n) / n
-                except np.linalg.LinAlgError:
-                    pass
+    lam, left, right, cond = stacked(_modal_parts, A, B, C)
     ok = np.isfinite(cond) & (cond <= cond_max)
-    with np.errstate(all="ignore"):  # rows of ill-conditioned points are discarded below
-        left = C @ V
-        right = Vinv @ B
-    left[~ok] = 0.0
+    left[~ok] = 0.0        # rows of ill-conditioned points are not used
     right[~ok] = 0.0
     return ModalData(A, B, C, D, lam, left, right, ok, shape)
 
