@@ -9,7 +9,8 @@ libraries analyse the same rational loop (18 states).
 
 Timed, in the same run: ``gnc_slosh.analysis.series_margins_stack`` on the whole stack (one
 call; the loop as plant x notch x servo factors, as ``controller_margins`` evaluates it), with
-its default closed-loop eigenvalue cross-check and without it, with the default worker threads
+its default stability verdict (Nyquist count on the refined grid) and with the optional
+closed-loop eigenvalue cross-check, with the default worker threads
 (numba ``prange`` and threaded LAPACK on this 2-core machine) and with one thread; the same
 stack as one dense 18-state series connection (``loop_margins_stack``); against
 ``control.stability_margins(returnall=True)`` called once per loop (single-threaded).
@@ -629,16 +630,18 @@ def main(output_dir=None, n=10_000, check=25, local_points=2001):
     timings = {}
     for th in (nthreads, 1):
         _threads(th)
-        timings[f"series, eig check, {th} thread(s)"], r = _timed(
+        timings[f"series (default: Nyquist count), {th} thread(s)"], r = _timed(
             lambda: series_margins_stack(F, keep_response=False))
         if th == nthreads:
             res = r
-        timings[f"series, Nyquist only, {th} thread(s)"], _ = _timed(
-            lambda: series_margins_stack(F, keep_response=False, eig_check=False))
-        timings[f"dense 18-state, eig check, {th} thread(s)"], _ = _timed(
+        timings[f"series + closed-loop eigenvalue check, {th} thread(s)"], r = _timed(
+            lambda: series_margins_stack(F, keep_response=False, eig_check=True))
+        if th == nthreads:
+            res_eig = r
+        timings[f"dense 18-state (default), {th} thread(s)"], _ = _timed(
             lambda: loop_margins_stack(A, B, C, D, keep_response=False), repeat=1)
     _threads(nthreads)
-    t_gnc = timings[f"series, eig check, {nthreads} thread(s)"]
+    t_gnc = timings[f"series (default: Nyquist count), {nthreads} thread(s)"]
     # python-control, one call per point
     pc_out = []
     t = time.perf_counter()
@@ -660,12 +663,14 @@ def main(output_dir=None, n=10_000, check=25, local_points=2001):
              f"({1e3 * t_pc / n:.2f} ms per loop)"]
     lines += [f"gnc_slosh {k}: {v:.3f} s ({1e6 * v / n:.0f} us per loop), ratio "
               f"{t_pc / v:.1f}" for k, v in timings.items()]
-    lines += [f"ratio python-control / gnc_slosh (default: series, eig check, {nthreads} "
+    lines += [f"ratio python-control / gnc_slosh (default: series, {nthreads} "
               f"thread(s)): {t_pc / t_gnc:.1f}",
              f"LAPACK floor: eigen-decomposition of the {F[0][0].shape[-1]}-state plant alone "
              f"(one thread) {t_eig:.3f} s, ratio bound {t_pc / t_eig:.1f}",
              f"closed loops stable (gnc_slosh): {int(res.closed_loop_stable.sum())} of {n}; "
-             f"eigenvalue and Nyquist counts consistent: {int(res.consistent.sum())} of {n}",
+             f"eigenvalue and Nyquist counts consistent: {int(res_eig.consistent.sum())} of {n}; "
+             f"Nyquist-only verdict = eigenvalue-checked verdict: "
+             f"{int((res.closed_loop_stable == res_eig.closed_loop_stable).sum())} of {n}",
              f"points where the crossover sets disagree: {len(disagree)}"]
     # kinds of disagreement, over all of them (no brute force needed to sort them)
     kinds = {"python-control crossing above 1e5 rad/s (|L| ~ 0 there)": 0,

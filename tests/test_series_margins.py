@@ -109,3 +109,65 @@ def test_series_bad_input():
     G2 = tuple(np.repeat(m, 2, axis=0) for m in G)
     with pytest.raises(InputError, match="stack shape"):
         series_margins_stack([G, G2])
+
+
+def test_grid_zeros_match_pencil_zeros():
+    # relative degree one, feedthrough, relative degree two: the cheap zeros equal the
+    # Rosenbrock-pencil zeros (up to the extra origin eigenvalue of the relative-degree-one
+    # projection)
+    from gnc_slosh._core.freqresp import modal_data, siso_zeros
+    from gnc_slosh._core.margins import grid_zeros
+    rng = np.random.default_rng(3)
+    n, N = 6, 20
+    A = rng.standard_normal((N, n, n))
+    B = rng.standard_normal((N, n, 1))
+    C = rng.standard_normal((N, 1, n))
+    cases = {"rd1": np.zeros((N, 1, 1)), "feed": rng.standard_normal((N, 1, 1))}
+    for name, D in cases.items():
+        md = modal_data(A, B, C, D)
+        ref = siso_zeros(A, B, C, D)
+        got = grid_zeros(md)
+        for k in range(N):
+            r = np.sort_complex(ref[k][np.isfinite(ref[k])])
+            g = got[k][np.isfinite(got[k])]
+            if name == "rd1":
+                g = np.delete(g, np.argmin(np.abs(g)))
+            np.testing.assert_allclose(np.sort_complex(g), r, rtol=1e-7, atol=1e-9)
+    # relative degree two falls back to the pencil
+    C2 = np.zeros((N, 1, n))
+    C2[:, 0, 0] = 1.0
+    A2 = np.zeros((N, n, n))
+    A2[:, np.arange(n - 1), np.arange(1, n)] = 1.0
+    A2[:, -1, :] = -rng.uniform(1, 2, (N, n))
+    B2 = np.zeros((N, n, 1))
+    B2[:, -2, 0] = 1.0
+    B2[:, -1, 0] = 0.5
+    md = modal_data(A2, B2, C2, np.zeros((N, 1, 1)))
+    np.testing.assert_allclose(grid_zeros(md), siso_zeros(A2, B2, C2, np.zeros((N, 1, 1))),
+                               rtol=1e-9)
+
+
+def test_origin_mask_rounded_jordan_block_and_genuine_slow_poles():
+    from gnc_slosh._core.margins import origin_mask
+    eps = 1e-17
+    ring = (eps ** 0.25) * np.exp(2j * np.pi * np.arange(4) / 4) * 50.0   # lambda^4 = eps
+    other = np.array([-49 + 50j, -49 - 50j, -0.001 + 3.3j, -0.001 - 3.3j])
+    m = origin_mask(np.concatenate([ring, other])[None])
+    assert m[0, :4].all() and not m[0, 4:].any()
+    # a genuine aerodynamic pair +-0.02 rad/s next to a double integrator: only the latter
+    slow = np.array([1e-12, -1e-12, 0.02, -0.02])
+    m = origin_mask(np.concatenate([slow, other])[None])
+    assert m[0, :2].all() and not m[0, 2:].any()
+    # a slow stable real pole alone is not an integrator
+    assert not origin_mask(np.array([[-1e-4, -1.0, -10.0]])).any()
+
+
+def test_dense_loop_at_liftoff_counts_integrators():
+    # V = 0 at lift-off: attitude and drift double integrators in the 18-state dense loop
+    v = load_vehicle("vehicles/expendable.toml")
+    c = load_controller("vehicles/expendable_controller.toml")
+    (n, (ii, A, B, C, D)), = _plant_stacks(v, np.array([0.0])).items()
+    LA, LB, LC, LD = loop_matrices(A, B, C, D, c, np.array([0.0]))
+    m = loop_margins_stack(LA, LB, LC, LD, delay=c.delay, eig_check=True)
+    assert m.open_loop_unstable_poles[0] == 0
+    assert m.consistent[0] and m.closed_loop_stable[0]

@@ -31,8 +31,8 @@ import numpy as np
 __all__ = ["LoopData", "loop_data", "eval_flat", "scan"]
 
 #: Phase change (rad) and log-magnitude change allowed between adjacent grid samples.
-MAX_DPHASE = 0.35
-MAX_DLOGMAG = 0.35
+MAX_DPHASE = 0.6
+MAX_DLOGMAG = 0.6
 #: Below this |L| the refinement criterion is not enforced (gain margin > 60 dB).
 MAG_FLOOR = 1e-3
 MAG_CEIL = 1e8               # above this |L| the response is not resolved further
@@ -41,6 +41,7 @@ MAX_SAMPLES = 8000           # refinement samples per loop
 NEWTON_ITERS = 30
 ROOT_TOL = 1e-7              # residual for a refined crossing to be kept
 GOLDEN_ITERS = 28
+PEAKS = 4                    # local maxima of the disk function refined per loop
 _STACK = 2 * MAX_DEPTH + 4
 
 
@@ -298,14 +299,15 @@ def _wrap(x):
 
 
 @numba.njit(inline="always", **_jit)
-def _record(E, w, buf, i):
-    """Evaluate the loop at ``w`` and fill the sample record ``buf[i]`` (indices, not views:
-    array views cost reference counting in the inner loop)."""
+def _record(E, w, lw, buf, i):
+    """Evaluate the loop at ``w`` (``lw = ln w``) and fill the sample record ``buf[i]``
+    (indices, not views: array views cost reference counting in the inner loop)."""
     L, dL = _ev(E, w)
     buf[i, 0] = w
-    buf[i, 1] = _log(w)
+    buf[i, 1] = lw
     buf[i, 2], buf[i, 3], buf[i, 4], buf[i, 5] = L.real, L.imag, dL.real, dL.imag
-    buf[i, 6] = _log(abs(L))
+    m2 = L.real * L.real + L.imag * L.imag
+    buf[i, 6] = 0.5 * _log(m2) if 1e-300 < m2 < 1e300 else _log(abs(L))
     buf[i, 7] = _angle(-L)
     F = 1.0 + L
     buf[i, 8] = _angle(F) if F != 0 else math.nan
@@ -422,6 +424,20 @@ def _golden(E, a, b, c):
     return (f1, x1) if f1 > f2 else (f2, x2)
 
 
+@numba.njit(inline="always", **_jit)
+def _keep_peak(pk, v, w, a, b):
+    """Insert the local maximum (v at w, bracket [a, b]) into the sorted top list ``pk``."""
+    n = pk.shape[0]
+    if not (v > pk[n - 1, 0]):
+        return
+    i = n - 1
+    while i > 0 and pk[i - 1, 0] < v:
+        for c in range(4):
+            pk[i, c] = pk[i - 1, c]
+        i -= 1
+    pk[i, 0], pk[i, 1], pk[i, 2], pk[i, 3] = v, w, a, b
+
+
 @numba.njit(**_jit)
 def _crossing(E, S, ia, ib, kind, ws, Ls, k, n):
     """Refine a sign change of ln|L| (kind 0) or arg(-L) (kind 1) between records ``S[ia]``
@@ -446,8 +462,8 @@ def _crossing(E, S, ia, ib, kind, ws, Ls, k, n):
 
 
 @numba.njit(parallel=True, **_jit)
-def _scan(ld, start, grid, cdisk, keep,
-          gc_w, gc_L, gc_n, pc_w, pc_L, pc_n, wind, ends, disk, disk_w, n_samp, resp_w, resp_L):
+def _scan(ld, start, grid, cdisk, keep, gc_w, gc_L, gc_n, pc_w, pc_L, pc_n, wind, ends, disk,
+          disk_w, n_samp, n_unres, resp_w, resp_L):
     nc = cdisk.size
     nm = ld[5].shape[1]
     for k in numba.prange(start.size - 1):
@@ -458,22 +474,24 @@ def _scan(ld, start, grid, cdisk, keep,
             continue
         rec = np.empty((ng, _REC))
         for j in range(ng):
-            _record(E, grid[i0 + j], rec, j)
+            _record(E, grid[i0 + j], _log(grid[i0 + j]), rec, j)
         # depth-first bisection stack: entry t = records 2t (left end), 2t + 1 (right end)
         st = np.empty((2 * _STACK, _REC))
         dep = np.empty(_STACK, np.int64)
         budget = MAX_SAMPLES
+        unres = 0
         ngc, npc = 0, 0
         W = 0.0
-        best = np.empty(nc)
-        bw = np.empty(nc)
-        bl = np.empty(nc)
-        br = np.empty(nc)
-        pend = np.empty(nc, np.bool_)
+        # disk peaks: the PEAKS highest local maxima of |1/(1+L) + c| on the grid, as
+        # (value, sample, left neighbour, right neighbour); the last two samples' values
+        pk = np.full((nc, PEAKS, 4), -math.inf)
+        vprev = np.empty((nc, 2))
+        wprev = np.empty(2)
         L0 = complex(rec[0, 2], rec[0, 3])
         for ci in range(nc):
-            best[ci] = _disk_value(L0, cdisk[ci])
-            bw[ci], bl[ci], br[ci], pend[ci] = rec[0, 0], rec[0, 0], rec[0, 0], True
+            v0 = _disk_value(L0, cdisk[ci])
+            vprev[ci, 0], vprev[ci, 1] = -math.inf, v0
+        wprev[0], wprev[1] = rec[0, 0], rec[0, 0]
         if keep:
             resp_w[k, 0], resp_L[k, 0] = rec[0, 0], L0
         ns = 1
@@ -488,13 +506,22 @@ def _scan(ld, start, grid, cdisk, keep,
                 top -= 1
                 ia, ib = 2 * top, 2 * top + 1
                 dp = dep[top]
-                if dp < MAX_DEPTH and budget > 0 and _needs_split(st, ia, ib):
+                need = _needs_split(st, ia, ib)
+                if need and (dp >= MAX_DEPTH or budget <= 0):
+                    unres += 1              # accepted although not resolved
+                    need = False
+                if need:
                     a, b = st[ia, 0], st[ib, 0]
-                    m = math.sqrt(a * b) if a > 0 else 0.5 * b
+                    if a > 0:       # geometric midpoint; ln m = (ln a + ln b) / 2
+                        m = math.sqrt(a * b)
+                        lm = 0.5 * (st[ia, 1] + st[ib, 1])
+                    else:
+                        m = 0.5 * b
+                        lm = _log(m)
                     budget -= 1
                     # [a, m] goes on top of [m, b] so that samples come out in ascending order
                     _copy(st, ia, st, ia + 2)
-                    _record(E, m, st, ib + 2)
+                    _record(E, m, lm, st, ib + 2)
                     _copy(st, ib + 2, st, ia)
                     dep[top] = dp + 1
                     dep[top + 1] = dp + 1
@@ -509,12 +536,11 @@ def _scan(ld, start, grid, cdisk, keep,
                 b = st[ib, 0]
                 Lb = complex(st[ib, 2], st[ib, 3])
                 for ci in range(nc):
-                    if pend[ci]:
-                        br[ci] = b
-                        pend[ci] = False
                     v = _disk_value(Lb, cdisk[ci])
-                    if v > best[ci]:
-                        best[ci], bw[ci], bl[ci], br[ci], pend[ci] = v, b, st[ia, 0], b, True
+                    if vprev[ci, 1] >= vprev[ci, 0] and vprev[ci, 1] >= v:
+                        _keep_peak(pk[ci], vprev[ci, 1], wprev[1], wprev[0], b)
+                    vprev[ci, 0], vprev[ci, 1] = vprev[ci, 1], v
+                wprev[0], wprev[1] = wprev[1], b
                 if keep and ns < resp_w.shape[1]:
                     resp_w[k, ns], resp_L[k, ns] = b, Lb
                 if ns == 1:
@@ -522,16 +548,23 @@ def _scan(ld, start, grid, cdisk, keep,
                     ends[k, 4] = b
                 ns += 1
                 ends[k, 2] = Lb
-        gc_n[k], pc_n[k], n_samp[k] = ngc, npc, ns
+        gc_n[k], pc_n[k], n_samp[k], n_unres[k] = ngc, npc, ns, unres
         wind[k] = W
         for ci in range(nc):
-            disk_w[k, ci] = bw[ci]
-            if ng > 1 and br[ci] > bl[ci]:
-                v, x = _golden(E, bl[ci], br[ci], cdisk[ci])
-                if v > best[ci]:
-                    best[ci] = v
-                    disk_w[k, ci] = x
-            disk[k, ci] = best[ci]
+            if vprev[ci, 1] >= vprev[ci, 0]:            # rising to the last sample
+                _keep_peak(pk[ci], vprev[ci, 1], wprev[1], wprev[0], wprev[1])
+            best, wbest = -math.inf, wprev[1]
+            for q in range(PEAKS):
+                v, wq, a, b = pk[ci, q, 0], pk[ci, q, 1], pk[ci, q, 2], pk[ci, q, 3]
+                if v == -math.inf:
+                    continue
+                if v > best:
+                    best, wbest = v, wq
+                if b > a:
+                    vg, xg = _golden(E, a, b, cdisk[ci])
+                    if vg > best:
+                        best, wbest = vg, xg
+            disk[k, ci], disk_w[k, ci] = best, wbest
     return 0
 
 
@@ -556,7 +589,9 @@ def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 6
         ``gc``/``pc``: (idx, omega, L) flat crossings; ``wind`` (N,) summed principal
         increments of :math:`\arg(1+L)`; ``L_first``, ``L_second``, ``L_last`` (N,) and
         ``w_first``, ``w_second``; ``disk`` (N, nc) peaks and ``disk_w`` (N, nc) where;
-        ``n_samples`` (N,); ``response`` flat (idx, omega, L) when ``keep``;
+        ``n_samples`` (N,); ``unresolved`` (N,) intervals accepted at the depth or sample
+        limit while still failing the resolution test; ``response`` flat (idx, omega, L)
+        when ``keep``;
         ``overflow`` (N,) bool where more crossings were found than stored.
     """
     N = start.size - 1
@@ -573,15 +608,16 @@ def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 6
     disk = np.zeros((N, cd.size))
     disk_w = np.zeros((N, cd.size))
     n_samp = np.zeros(N, np.int64)
+    n_unres = np.zeros(N, np.int64)
     width = int(np.max(np.diff(start), initial=0)) + MAX_SAMPLES + 1 if keep else 1
     resp_w = np.zeros((N if keep else 1, width))
     resp_L = np.zeros((N if keep else 1, width), complex)
     _scan(tuple(ld), np.ascontiguousarray(start, np.int64), np.ascontiguousarray(grid, float),
           cd, keep, gc_w, gc_L, gc_n, pc_w, pc_L, pc_n, wind, ends, disk, disk_w, n_samp,
-          resp_w, resp_L)
+          n_unres, resp_w, resp_L)
     out = dict(wind=wind, L_first=ends[:, 0], L_second=ends[:, 1], L_last=ends[:, 2],
                w_first=ends[:, 3].real, w_second=ends[:, 4].real, disk=disk, disk_w=disk_w,
-               n_samples=n_samp, overflow=(gc_n > maxc) | (pc_n > maxc))
+               n_samples=n_samp, unresolved=n_unres, overflow=(gc_n > maxc) | (pc_n > maxc))
     for name, w, L, n in (("gc", gc_w, gc_L, gc_n), ("pc", pc_w, pc_L, pc_n)):
         n = np.minimum(n, maxc)
         mask = np.arange(maxc)[None, :] < n[:, None]

@@ -21,7 +21,7 @@ from . import _loopscan
 from ._loopscan import MAG_FLOOR, MAX_DLOGMAG, MAX_DPHASE  # noqa: F401  (re-exported)
 from .freqresp import ModalData, siso_zeros, stacked
 
-__all__ = ["pole_classes", "initial_grid", "extend_grid", "loop_margin_kernel"]
+__all__ = ["pole_classes", "grid_zeros", "initial_grid", "extend_grid", "loop_margin_kernel"]
 
 _U = np.array([-20.0, -5, -2, -1, -0.5, 0.5, 1, 2, 5, 20])
 _BASE_POINTS = 70
@@ -33,6 +33,57 @@ _BASE_POINTS = 70
 #: filter pole was miscounted).
 ORIGIN_TOL = 1e-7
 _PADE_ORDER = 6
+
+
+_MAX_CLUSTER = 6
+
+
+def origin_mask(poles):
+    r"""Which eigenvalues are at the origin (integrators), shape (N, n) bool.
+
+    A pole counts as an integrator when :math:`|\lambda| \le` ``ORIGIN_TOL``
+    :math:`\rho` (:math:`\rho = \max(1, \text{spectral radius})`), or when it belongs to
+    the :math:`m` (2 to 6) smallest eigenvalues that look like a rounded :math:`m`-fold
+    eigenvalue at 0: all inside :math:`r \le (10^{-12})^{1/m}\rho` and their elementary
+    symmetric functions :math:`|e_k| \le 10^{-3} r^k`, :math:`k < m` (the roots of
+    :math:`\lambda^m = \varepsilon`, a perturbed Jordan block, e.g. the rigid-body attitude
+    and drift double integrators at lift-off, spread to :math:`|\lambda| \approx 3\cdot
+    10^{-5}` in an 18-state loop).  A genuine slow pole pair :math:`\pm a` fails the test on
+    :math:`e_2 = -a^2`.
+    """
+    poles = np.asarray(poles)
+    N, n = poles.shape
+    mag = np.abs(poles)
+    rho = np.maximum(1.0, np.max(np.where(np.isfinite(mag), mag, 0.0), axis=-1,
+                                 initial=0.0))[:, None]
+    mask = mag <= ORIGIN_TOL * rho
+    if n < 2:
+        return mask
+    order = np.argsort(np.where(np.isfinite(mag), mag, np.inf), axis=-1)
+    srt = np.take_along_axis(poles, order, axis=-1)
+    smag = np.abs(srt)
+    best = np.zeros(N, int)
+    for m in range(2, min(_MAX_CLUSTER, n) + 1):
+        grp = srt[:, :m]
+        r = smag[:, m - 1]
+        ok = np.isfinite(r) & (r <= 1e-12 ** (1.0 / m) * rho[:, 0]) & (r > 0)
+        # elementary symmetric functions by expanding prod (x - lambda_i)
+        c = np.zeros((N, m + 1), complex)
+        c[:, 0] = 1.0
+        for i in range(m):
+            c[:, 1:i + 2] = c[:, 1:i + 2] - grp[:, i:i + 1] * c[:, 0:i + 1]
+        for k in range(1, m):
+            ok &= np.abs(c[:, k]) <= 1e-3 * r**k
+        best = np.where(ok, m, best)
+    rows = np.flatnonzero(best > 0)
+    for m in np.unique(best[rows]):
+        kk = rows[best[rows] == m]
+        sel = np.zeros((kk.size, n), bool)
+        sel[:, :m] = True
+        inv = np.empty_like(order[kk])
+        np.put_along_axis(inv, order[kk], np.arange(n)[None, :].repeat(kk.size, 0), axis=-1)
+        mask[kk] |= np.take_along_axis(sel, inv, axis=-1)
+    return mask
 
 
 def pole_classes(poles):
@@ -51,11 +102,55 @@ def pole_classes(poles):
     n_rhp : ndarray of int, shape (N,)
         Poles in the open right half plane.
     """
-    rho = np.maximum(1.0, np.max(np.abs(poles), axis=-1, initial=0.0))[:, None]
-    at0 = np.abs(poles) <= ORIGIN_TOL * rho
+    at0 = origin_mask(poles)
     axis = ~at0 & (np.abs(poles.real) <= 1e-13 * np.abs(poles))
     rhp = ~at0 & ~axis & (poles.real > 0)
     return at0.sum(-1), axis.sum(-1), rhp.sum(-1)
+
+
+def grid_zeros(md: ModalData):
+    r"""Zeros for the grid clusters of a stack of SISO factors (cheap where possible).
+
+    Returns
+    -------
+    ndarray, shape (N, n), complex
+        With feedthrough :math:`d \ne 0`: the eigenvalues of :math:`A - b d^{-1} c` (the
+        zeros, exactly); with :math:`d = 0` and :math:`cb \ne 0` (relative degree one): the
+        eigenvalues of :math:`(I - b\,c/(cb))A`, i.e. the :math:`n - 1` zeros and one
+        eigenvalue at the origin (:math:`c` is a left null vector), harmless for clustering;
+        otherwise the Rosenbrock-pencil zeros of :func:`siso_zeros` (NaN-padded).
+
+    Notes
+    -----
+    The zero dynamics of a relative-degree-one SISO system are :math:`\dot x = (A - b (cb)^{-1}
+    cA) x` on :math:`cx = 0` (Isidori, *Nonlinear Control Systems*, 1995, Sec. 4.3); one
+    :math:`n \times n` eigenvalue problem instead of the pencil's solve and
+    :math:`(n+1) \times (n+1)` problem.
+    """
+    A, B, C, D = md.A, md.B, md.C, md.D
+    N, n = A.shape[0], A.shape[-1]
+    out = np.full((N, n), np.nan + 0j)
+    if n == 0 or N == 0:
+        return out
+    d = D[:, 0, 0]
+    cb = (C @ B)[:, 0, 0]
+    scale = np.linalg.norm(C[:, 0, :], axis=-1) * np.linalg.norm(B[:, :, 0], axis=-1)
+    rho = np.maximum(1.0, np.max(np.abs(md.poles), axis=-1))
+    feed = np.abs(d) > 1e-12 * scale / rho
+    rd1 = ~feed & (np.abs(cb) > 1e-8 * scale)
+    rest = ~feed & ~rd1
+    with np.errstate(all="ignore"):
+        if feed.any():
+            k = np.flatnonzero(feed)
+            out[k] = stacked(np.linalg.eigvals, A[k] - B[k] @ C[k] / d[k, None, None])
+        if rd1.any():
+            k = np.flatnonzero(rd1)
+            P = np.eye(n) - B[k] @ C[k] / cb[k, None, None]
+            out[k] = stacked(np.linalg.eigvals, P @ A[k])
+    if rest.any():
+        k = np.flatnonzero(rest)
+        out[k] = siso_zeros(A[k], B[k], C[k], D[k], poles=md.poles[k])
+    return out
 
 
 def initial_grid(poles, omega_user=None, zeros=None):
@@ -79,8 +174,8 @@ def initial_grid(poles, omega_user=None, zeros=None):
     fin = np.isfinite(poles)
     poles = np.where(fin, poles, 0.0)
     mag = np.abs(poles)
-    rho = np.maximum(1.0, np.max(mag, axis=-1, initial=0.0))[:, None]
-    nz = fin & (mag > ORIGIN_TOL * rho)
+    at0 = origin_mask(poles)
+    nz = fin & ~at0
     wlo = np.min(np.where(nz, mag, np.inf), axis=-1, initial=np.inf)
     whi = np.max(np.where(nz, mag, 0.0), axis=-1, initial=0.0)
     wlo = np.where(np.isfinite(wlo), wlo, 1.0)
@@ -92,7 +187,9 @@ def initial_grid(poles, omega_user=None, zeros=None):
     else:
         base = np.broadcast_to(np.asarray(omega_user, float), (N, np.size(omega_user)))
         lo, hi = np.min(base, axis=1), np.max(base, axis=1)
-    # cluster points at lightly damped poles and zeros: omega_d (1 + zeta u)
+    # cluster points at lightly damped poles and zeros: omega_d (1 + zeta u); integrators
+    # (a rounded multiple eigenvalue at 0 looks lightly damped) get none
+    fin = fin & ~at0
     if zeros is not None:
         poles = np.concatenate([poles, np.where(np.isfinite(zeros), zeros, 0.0)], axis=1)
         fin = np.concatenate([fin, np.isfinite(zeros)], axis=1)
@@ -206,7 +303,7 @@ def _series_ss(factors):
     return A, B, C, D
 
 
-def loop_margin_kernel(factors, tau, *, omega_user=None, skew=0.0, eig_check=True,
+def loop_margin_kernel(factors, tau, *, omega_user=None, skew=0.0, eig_check=False,
                        keep_response=True):
     r"""Margins of a stack of SISO loops (see :func:`gnc_slosh.analysis.loop_margins`).
 
@@ -222,7 +319,9 @@ def loop_margin_kernel(factors, tau, *, omega_user=None, skew=0.0, eig_check=Tru
         Skew :math:`\sigma` of the second disk margin.
     eig_check : bool
         Also count the closed-loop eigenvalues (dense eigenproblem of the series
-        connection) as a cross-check of the Nyquist count.
+        connection) as a cross-check of the Nyquist count.  They are counted anyway for the
+        loops whose Nyquist count is undefined: undamped open-loop modes, or a scan that hit
+        its depth or sample limit with an interval still unresolved.
     keep_response : bool
         Return the refined grid and its response.
 
@@ -241,8 +340,8 @@ def loop_margin_kernel(factors, tau, *, omega_user=None, skew=0.0, eig_check=Tru
       :math:`10^{2}\omega_{max}`, 70 points), extended by decades where a crossover may lie
       outside it, plus clusters :math:`\omega_d(1 + \zeta u)` at lightly damped poles and
       transmission zeros of every factor; then refined by the compiled scan (bisection while
-      the phase of :math:`L` or :math:`1+L` turns by more than 0.35 rad, :math:`\ln|L|`
-      changes by more than 0.35, or a cubic-Hermite interpolant with exact derivatives hides
+      the phase of :math:`L` or :math:`1+L` turns by more than 0.6 rad, :math:`\ln|L|`
+      changes by more than 0.6, or a cubic-Hermite interpolant with exact derivatives hides
       a pair of crossings), every sign change refined by safeguarded Newton iteration.
     * Gain margins: the critical gains :math:`k_i = 1/|L(j\omega_{pc,i})|` bound the
       interval of gains kept stable; upper = smallest :math:`k_i > 1`, lower = largest
@@ -253,18 +352,22 @@ def loop_margin_kernel(factors, tau, *, omega_user=None, skew=0.0, eig_check=Tru
       brings a crossover to :math:`-1`).
     * Disk margin (Seiler, Packard & Gahinet, "An introduction to disk margins", IEEE
       Control Systems Magazine 40(5), 2020, Eq. 9):
-      :math:`\alpha_{max} = 1/\|S + (\sigma-1)/2\|_\infty`, :math:`S = 1/(1+L)`.
+      :math:`\alpha_{max} = 1/\|S + (\sigma-1)/2\|_\infty`, :math:`S = 1/(1+L)`; the
+      supremum by golden-section search around each of the four highest local maxima of the
+      refined grid (one maximum alone can pick the wrong peak when a narrow slosh peak lies
+      between samples) and the high-frequency limit.
     * Nyquist (argument principle on the contour indented to the right of the
       :math:`m` poles at the origin that the loop contains, :math:`m` read from the
       low-frequency slope of :math:`|L|`): closed-loop poles in the right half plane
       :math:`Z = P + m/2 - \Delta_{0^+\to\infty}\arg(1 + L(j\omega))/\pi`, with :math:`P`
       the open-loop right-half-plane eigenvalues; the net clockwise encirclements of
-      :math:`-1` are :math:`Z - P`.  The grid resolves the phase of :math:`1 + L` to 0.35
+      :math:`-1` are :math:`Z - P`.  The grid resolves the phase of :math:`1 + L` to 0.6
       rad per sample, so the summed principal increments are the exact winding.
-    * Closed-loop eigenvalues (``eig_check``): :math:`A - B(1+D)^{-1}C` of the series
-      connection, with a pure delay replaced by its (6, 6) Pade approximant (a cross-check:
-      with a delay the Nyquist count is exact and decides; ``consistent`` is False when the
-      two counts disagree).
+    * Closed-loop eigenvalues (``eig_check``, and wherever the Nyquist count is undefined):
+      :math:`A - B(1+D)^{-1}C` of the series connection, with a pure delay replaced by its
+      (6, 6) Pade approximant (a cross-check: with a delay the Nyquist count is exact and
+      decides; ``consistent`` is False when the two counts disagree, or, without
+      ``eig_check``, when the Nyquist count is undefined).
     """
     if isinstance(factors, ModalData):
         factors = [factors]
@@ -273,8 +376,7 @@ def loop_margin_kernel(factors, tau, *, omega_user=None, skew=0.0, eig_check=Tru
     tau = np.ascontiguousarray(np.broadcast_to(np.asarray(tau, float), (N,)))
     poles = np.concatenate([f.poles for f in factors], axis=1)
     n0, nax, P = pole_classes(poles)
-    zeros = np.concatenate([siso_zeros(f.A, f.B, f.C, f.D, poles=f.poles) for f in factors],
-                           axis=1)
+    zeros = np.concatenate([grid_zeros(f) for f in factors], axis=1)
     ld = _loopscan.loop_data(factors, tau)
     idx, omega = initial_grid(poles, omega_user, zeros=zeros)
     if omega_user is None:
@@ -312,7 +414,8 @@ def loop_margin_kernel(factors, tau, *, omega_user=None, skew=0.0, eig_check=Tru
     m_eff = np.clip(np.round(-np.nan_to_num(slope)), 0, n0)
     zq = P + 0.5 * m_eff - W / np.pi
     zr = np.round(zq)
-    nyq_ok = has & (nax == 0) & np.isfinite(zq) & (np.abs(zq - zr) < 0.2) & ~sc["overflow"]
+    resolved = (sc["unresolved"] == 0) & ~sc["overflow"]
+    nyq_ok = has & (nax == 0) & np.isfinite(zq) & (np.abs(zq - zr) < 0.2) & resolved
     z_nyq = np.where(nyq_ok, zr, np.nan)
 
     # closed-loop eigenvalues (a Pade approximant of the delay where there is one)

@@ -5,7 +5,10 @@ The engine works on state-space data (never on transfer-function polynomials), f
 and zeros, refines each crossing by Newton iteration, and checks closed-loop stability
 from the closed-loop eigenvalues and a Nyquist encirclement count, so that a margin is
 never reported for an unstable closed loop: such a loop has ``closed_loop_stable =
-False`` and every margin NaN ("undefined").
+False`` and every margin NaN ("undefined").  The loop is given as one state space
+(:func:`loop_margins`, :func:`loop_margins_stack`) or as series factors
+(:func:`series_margins_stack`: one eigenproblem per factor); the adaptive scan of each loop is
+compiled (:mod:`gnc_slosh._core._loopscan`) and loops run in parallel.
 
 Convention: the loop transfer :math:`L(s)e^{-s\tau}` is broken at the plant input
 (``delta_tvc``) and closed with *negative* unit feedback, :math:`S = 1/(1+L)`.
@@ -309,7 +312,7 @@ def _drop_decoupled(A, B, C):
 
 def loop_margins_stack(A, B, C, D, *, delay=0.0, omega=None, skew: float = 0.0,
                        times=None, keep_response: bool = True,
-                       eig_check: bool = True) -> MarginStack:
+                       eig_check: bool = False) -> MarginStack:
     r"""Margins of a stack of frozen-time SISO loops given as state-space arrays.
 
     Parameters
@@ -328,9 +331,13 @@ def loop_margins_stack(A, B, C, D, *, delay=0.0, omega=None, skew: float = 0.0,
     keep_response : bool
         Keep the refined-grid responses in ``response`` (for plots).
     eig_check : bool
-        Cross-check the Nyquist count with the closed-loop eigenvalues (one dense
-        eigenproblem per loop; they are computed anyway where the Nyquist count is
-        undefined).  With False, ``consistent`` only says that the Nyquist count is defined.
+        Cross-check the Nyquist count with the closed-loop eigenvalues of every loop (one
+        dense eigenproblem per loop).  Without it the eigenvalues are still counted for the
+        loops whose Nyquist count is undefined (undamped open-loop modes, or an interval the
+        scan could not resolve within its limits), and ``consistent`` says that the Nyquist
+        count is defined.  The Nyquist count is exact on the refined grid, which resolves the
+        phase of :math:`1 + L` to 0.6 rad per sample; the cross-check agreed on every loop
+        of the benchmark stacks (``benchmarks/bench_margins.py``) and in the tests.
 
     Returns
     -------
@@ -365,7 +372,7 @@ def _stack_result(r, tau, skew, times) -> MarginStack:
 
 
 def series_margins_stack(factors, *, delay=0.0, omega=None, skew: float = 0.0, times=None,
-                         keep_response: bool = True, eig_check: bool = True) -> MarginStack:
+                         keep_response: bool = True, eig_check: bool = False) -> MarginStack:
     r"""Margins of a stack of SISO loops given as a series connection of SISO factors.
 
     Parameters
@@ -441,7 +448,7 @@ def loop_margins(L, *, delay: float = 0.0, omega=None, skew: float = 0.0) -> Loo
     (:mod:`gnc_slosh._core.freqresp`).  The grid (log band from the pole magnitudes,
     extended by decades when a crossover may lie outside it, plus clusters at the
     lightly damped poles *and* transmission zeros) is refined until the phase of
-    :math:`L` and of :math:`1+L` turns by less than 0.35 rad between samples and no
+    :math:`L` and of :math:`1+L` turns by less than 0.6 rad between samples and no
     cubic-Hermite interpolant (exact derivatives) of :math:`\ln|L|` or
     :math:`\arg(-L)` dips towards zero between samples; every sign change of
     :math:`\ln|L|` (gain crossover) and of :math:`\arg(-L)` (phase crossover) is then
@@ -465,7 +472,7 @@ def loop_margins(L, *, delay: float = 0.0, omega=None, skew: float = 0.0) -> Loo
     if tau < 0:
         raise InputError("loop_margins", "delay", delay, "pure delay must be >= 0 s")
     return loop_margins_stack(A[None], B[None], C[None], D[None], delay=tau, omega=omega,
-                              skew=skew).point(0)
+                              skew=skew, eig_check=True).point(0)
 
 
 def trajectory_margins(loops, times, *, delay=0.0, omega=None, skew: float = 0.0) -> MarginStack:
