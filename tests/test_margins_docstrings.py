@@ -39,10 +39,12 @@ def test_margins_do_not_depend_on_the_realisation(seed):
     assert m1.closed_loop_stable == m2.closed_loop_stable
     assert m1.gain_crossover_omega == pytest.approx(m2.gain_crossover_omega, rel=1e-7)
     assert m1.phase_crossover_omega == pytest.approx(m2.phase_crossover_omega, rel=1e-7, abs=1e-12)
-    # tolerance: the modal-form evaluation of an ill-conditioned realisation loses about
-    # kappa(V) eps times the cancellation near the zeta = 1e-3 dipole; over 400 seeds the worst
-    # (kappa(V) = 2.6e4, seed 373) moved the phase at the 3.25 rad/s crossover by 6e-7 rad and
-    # the delay margin by 1.0e-6 relative, every other margin by <= 6e-8: 1e-5 leaves 10x
+    # tolerance: eigen-decomposition based evaluation (modal sum, and the complex-Schur
+    # fallback alike) of a non-normal realisation perturbs the lightly damped (zeta = 1e-3)
+    # dipole poles by about kappa eps ||A||.  Worst of 400 seeds (seed 373, kappa(T) = 2.1e3):
+    # |L| and arg L near 3.25 rad/s off by 7e-7 relative from dense LU solves of the same
+    # matrices (which agree with BASE to 2e-8), delay margin 1.0e-6 relative, every other
+    # margin <= 6e-8 (the same with the previous engine).  1e-5 leaves 10x.
     for f in ("gain_margin_upper", "gain_margin_lower", "phase_margin", "delay_margin",
               "disk_margin"):
         assert getattr(m1, f) == pytest.approx(getattr(m2, f), rel=1e-5)
