@@ -171,3 +171,65 @@ def test_dense_loop_at_liftoff_counts_integrators():
     m = loop_margins_stack(LA, LB, LC, LD, delay=c.delay, eig_check=True)
     assert m.open_loop_unstable_poles[0] == 0
     assert m.consistent[0] and m.closed_loop_stable[0]
+
+
+def test_slow_unstable_pair_next_to_fast_actuator_is_not_an_integrator():
+    # review reproducer: L = K (s+0.3)(s+0.03) / ((s^2 - a^2)(s+0.01)) * 4900/(s^2+98s+4900),
+    # a = 5e-5 rad/s: one genuine unstable open-loop pole; stability from closed-loop poles
+    tf = control.tf
+    for a in (2e-5, 5e-5, 1e-4):
+        G = tf([1, 0.3], [1, 0, -a * a]) * tf([1, 0.03], [1, 0.01]) * tf([4900], [1, 98, 4900])
+        for K in (0.01, 1.0):
+            L = control.ss(K * G)
+            cl = control.feedback(K * G, 1).poles()
+            m = loop_margins(L)
+            assert m.open_loop_unstable_poles == 1
+            assert m.closed_loop_stable == bool(np.all(cl.real < 0))
+            st = loop_margins_stack(*_ss(L))          # Nyquist-only default
+            assert st.closed_loop_stable[0] == m.closed_loop_stable
+            assert st.closed_loop_unstable_poles[0] == int(np.sum(cl.real >= 0))
+
+
+def test_stack_reports_unstable_pole_count_without_eigenvalue_check():
+    st = loop_margins_stack(*_ss(control.ss(control.tf([2.0], [1.0, 1.0, 0.0]))))
+    assert st.closed_loop_unstable_poles[0] == 0
+    assert st.point(0).nyquist_encirclements == 0
+
+
+def test_disk_margin_of_a_delayed_static_gain():
+    # L = 0.5 e^{-0.1 s}: 1/(1 + L) sweeps the circle of centre 4/3 and radius 2/3, so
+    # ||S - 1/2||_inf = 5/6 + 2/3 = 1.5 and alpha = 1/1.5 (closed form)
+    m = loop_margins(control.ss([[-1.0]], [[0.0]], [[0.0]], [[0.5]]), delay=0.1)
+    assert m.disk_margin == pytest.approx(1 / 1.5, rel=1e-12)
+
+
+def test_user_grid_with_zero_frequency_on_an_integrating_loop():
+    L = control.ss(control.tf([1.0], [1.0, 0.0]))
+    m = loop_margins(L, omega=np.concatenate([[0.0], np.geomspace(1e-3, 1e3, 50)]))
+    assert m.disk_margin == pytest.approx(2.0, rel=1e-9)       # k/s: alpha = 2
+    assert m.nyquist_encirclements == 0 and m.closed_loop_stable
+
+
+def test_response_kept_in_chunks_equals_margins_without_it():
+    v = load_vehicle("vehicles/expendable.toml")
+    c = load_controller("vehicles/expendable_controller.toml")
+    times = np.linspace(*v.trajectory.span, 600)
+    (n, (ii, A, B, C, D)), = _plant_stacks(v, times).items()
+    F = loop_factors(A, B, C, D, c, times[ii])
+    a = series_margins_stack(F, delay=c.delay, keep_response=True)
+    b = series_margins_stack(F, delay=c.delay, keep_response=False)
+    for f in FIELDS:
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+    idx = a.response[0]
+    assert np.all(np.diff(idx) >= 0) and set(np.unique(idx)) == set(range(len(times)))
+
+
+def test_static_gain_factor_and_pure_gain_loop():
+    G = _ss(control.ss(control.tf([4.0], [1.0, 1.0, 0.0])))
+    K = tuple(np.asarray(m, float) for m in (np.zeros((1, 0, 0)), np.zeros((1, 0, 1)),
+                                             np.zeros((1, 1, 0)), [[[0.5]]]))
+    m = series_margins_stack([G, K]).point(0)
+    ref = loop_margins(control.ss(control.tf([2.0], [1.0, 1.0, 0.0])))
+    assert m.phase_margin == pytest.approx(ref.phase_margin, rel=1e-12)
+    pure = loop_margins(control.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[0.5]]))
+    assert pure.closed_loop_stable and pure.gain_margin_upper == math.inf

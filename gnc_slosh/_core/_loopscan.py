@@ -9,9 +9,9 @@ temporaries; here each loop is scanned by a compiled depth-first bisection, loop
 parallel (``prange``), and nothing is stored that the caller does not ask for.
 
 Loop representation (:class:`LoopData`): a product of ``nf`` SISO factors, each in modal
-form :math:`G_f(s) = d_f + \sum_i r_{fi}/(s - \lambda_{fi})` (padding entries have
-:math:`r = 0`), or, for a factor whose eigenvector matrix is ill conditioned, by dense
-solves of :math:`(sI - A_f)x = b_f`.  Then
+form :math:`G_f(s) = d_f + \sum_i r_{fi}/(s - \lambda_{fi})` (the factors' poles side by
+side), or, for a factor whose eigenvector matrix is ill conditioned, in complex Schur form
+(back substitution in :math:`(sI - T_f)x = Q_f^H b_f`).  Then
 
 .. math:: L(j\omega) = e^{-j\omega\tau}\prod_f G_f(j\omega), \qquad
           \frac{dL}{d\omega} \text{ by the product rule},\;
@@ -568,6 +568,22 @@ def _scan(ld, start, grid, cdisk, keep, gc_w, gc_L, gc_n, pc_w, pc_L, pc_n, wind
     return 0
 
 
+KEEP_CHUNK = 256
+
+
+def _concat_scans(parts, chunk):
+    """Concatenate the outputs of :func:`scan` on consecutive chunks of ``chunk`` loops."""
+    out = {}
+    for key, v in parts[0].items():
+        if isinstance(v, tuple):
+            idx = np.concatenate([p[key][0] + j * chunk for j, p in enumerate(parts)])
+            out[key] = (idx,) + tuple(np.concatenate([p[key][i] for p in parts])
+                                      for i in range(1, len(v)))
+        else:
+            out[key] = np.concatenate([p[key] for p in parts])
+    return out
+
+
 def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 64):
     """Refine, locate crossings, wind and find disk peaks for every loop (see module doc).
 
@@ -595,6 +611,17 @@ def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 6
         ``overflow`` (N,) bool where more crossings were found than stored.
     """
     N = start.size - 1
+    if keep and N > KEEP_CHUNK:
+        # the response buffers are (loops x the sample limit): bounded chunks of loops
+        parts = []
+        for k0 in range(0, N, KEEP_CHUNK):
+            k1 = min(N, k0 + KEEP_CHUNK)
+            sl = slice(k0, k1)
+            sub = ld._replace(poles=ld.poles[sl], res=ld.res[sl], d=ld.d[sl], fmap=ld.fmap[sl],
+                              tau=ld.tau[sl])
+            parts.append(scan(sub, start[k0:k1 + 1] - start[k0], grid[start[k0]:start[k1]],
+                              cdisk, keep=True, max_crossings=max_crossings))
+        return _concat_scans(parts, KEEP_CHUNK)
     cd = np.asarray(cdisk, float)
     maxc = max_crossings
     gc_w = np.zeros((N, maxc))

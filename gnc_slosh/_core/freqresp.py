@@ -158,10 +158,11 @@ def modal_data(A, B, C, D, *, cond_max: float = COND_MAX) -> ModalData:
     D = np.asarray(D, dtype=float)
     n, m, p = A.shape[-1], B.shape[-1], C.shape[-2]
     shape = np.broadcast_shapes(A.shape[:-2], B.shape[:-2], C.shape[:-2], D.shape[:-2])
-    A = np.broadcast_to(A, shape + (n, n)).reshape(-1, n, n)
-    B = np.broadcast_to(B, shape + (n, m)).reshape(-1, n, m)
-    C = np.broadcast_to(C, shape + (p, n)).reshape(-1, p, n)
-    D = np.broadcast_to(D, shape + (p, m)).reshape(-1, p, m)
+    Nt = int(np.prod(shape))
+    A = np.broadcast_to(A, shape + (n, n)).reshape(Nt, n, n)
+    B = np.broadcast_to(B, shape + (n, m)).reshape(Nt, n, m)
+    C = np.broadcast_to(C, shape + (p, n)).reshape(Nt, p, n)
+    D = np.broadcast_to(D, shape + (p, m)).reshape(Nt, p, m)
     N = A.shape[0]
     if n == 0:
         z = np.zeros((N, 0))

@@ -42,14 +42,18 @@ def origin_mask(poles):
     r"""Which eigenvalues are at the origin (integrators), shape (N, n) bool.
 
     A pole counts as an integrator when :math:`|\lambda| \le` ``ORIGIN_TOL``
-    :math:`\rho` (:math:`\rho = \max(1, \text{spectral radius})`), or when it belongs to
-    the :math:`m` (2 to 6) smallest eigenvalues that look like a rounded :math:`m`-fold
-    eigenvalue at 0: all inside :math:`r \le (10^{-12})^{1/m}\rho` and their elementary
-    symmetric functions :math:`|e_k| \le 10^{-3} r^k`, :math:`k < m` (the roots of
-    :math:`\lambda^m = \varepsilon`, a perturbed Jordan block, e.g. the rigid-body attitude
-    and drift double integrators at lift-off, spread to :math:`|\lambda| \approx 3\cdot
-    10^{-5}` in an 18-state loop).  A genuine slow pole pair :math:`\pm a` fails the test on
-    :math:`e_2 = -a^2`.
+    :math:`\rho` (:math:`\rho = \max(1, \text{spectral radius})` of the poles given), or when
+    it belongs to the :math:`m` (3 to 6) smallest eigenvalues that look like a rounded
+    :math:`m`-fold eigenvalue at 0: all inside :math:`r \le (10^{-13})^{1/m}\rho` and their
+    elementary symmetric functions :math:`|e_k| \le 10^{-3} r^k` for :math:`k < m` (the
+    roots of :math:`\lambda^m = \varepsilon`, a perturbed Jordan block, e.g. the rigid-body
+    attitude and drift double integrators at lift-off, spread to :math:`|\lambda| \approx
+    3\cdot 10^{-5}` in an 18-state loop).  A slow pole pair :math:`\pm a` with a third
+    small pole fails on :math:`e_2 = -a^2`; a pair alone cannot be told from a rounded double
+    eigenvalue by its values, so :math:`m = 2` is left to ``ORIGIN_TOL`` (a rounded double
+    eigenvalue spreads to about :math:`\sqrt{\varepsilon}\rho \approx 10^{-8}\rho`).  Call
+    it per factor of a loop, so that fast filter or actuator poles of another factor do not
+    widen the window.
     """
     poles = np.asarray(poles)
     N, n = poles.shape
@@ -57,16 +61,16 @@ def origin_mask(poles):
     rho = np.maximum(1.0, np.max(np.where(np.isfinite(mag), mag, 0.0), axis=-1,
                                  initial=0.0))[:, None]
     mask = mag <= ORIGIN_TOL * rho
-    if n < 2:
+    if n < 3:
         return mask
     order = np.argsort(np.where(np.isfinite(mag), mag, np.inf), axis=-1)
     srt = np.take_along_axis(poles, order, axis=-1)
     smag = np.abs(srt)
     best = np.zeros(N, int)
-    for m in range(2, min(_MAX_CLUSTER, n) + 1):
+    for m in range(3, min(_MAX_CLUSTER, n) + 1):
         grp = srt[:, :m]
         r = smag[:, m - 1]
-        ok = np.isfinite(r) & (r <= 1e-12 ** (1.0 / m) * rho[:, 0]) & (r > 0)
+        ok = np.isfinite(r) & (r <= 1e-13 ** (1.0 / m) * rho[:, 0]) & (r > 0)
         # elementary symmetric functions by expanding prod (x - lambda_i)
         c = np.zeros((N, m + 1), complex)
         c[:, 0] = 1.0
@@ -86,12 +90,14 @@ def origin_mask(poles):
     return mask
 
 
-def pole_classes(poles):
+def pole_classes(poles, at0=None):
     r"""Classify open-loop poles.
 
     Parameters
     ----------
     poles : ndarray, shape (N, n), complex
+    at0 : ndarray of bool, shape (N, n), optional
+        Integrator mask (default :func:`origin_mask` of ``poles``).
 
     Returns
     -------
@@ -102,7 +108,7 @@ def pole_classes(poles):
     n_rhp : ndarray of int, shape (N,)
         Poles in the open right half plane.
     """
-    at0 = origin_mask(poles)
+    at0 = origin_mask(poles) if at0 is None else at0
     axis = ~at0 & (np.abs(poles.real) <= 1e-13 * np.abs(poles))
     rhp = ~at0 & ~axis & (poles.real > 0)
     return at0.sum(-1), axis.sum(-1), rhp.sum(-1)
@@ -153,7 +159,7 @@ def grid_zeros(md: ModalData):
     return out
 
 
-def initial_grid(poles, omega_user=None, zeros=None):
+def initial_grid(poles, omega_user=None, zeros=None, at0=None):
     """Initial flat grid: log-spaced band plus points clustered at lightly damped poles and zeros.
 
     Parameters
@@ -174,7 +180,7 @@ def initial_grid(poles, omega_user=None, zeros=None):
     fin = np.isfinite(poles)
     poles = np.where(fin, poles, 0.0)
     mag = np.abs(poles)
-    at0 = origin_mask(poles)
+    at0 = origin_mask(poles) if at0 is None else at0
     nz = fin & ~at0
     wlo = np.min(np.where(nz, mag, np.inf), axis=-1, initial=np.inf)
     whi = np.max(np.where(nz, mag, 0.0), axis=-1, initial=0.0)
@@ -186,7 +192,9 @@ def initial_grid(poles, omega_user=None, zeros=None):
         base = np.exp(np.log(lo)[:, None] * (1 - t) + np.log(hi)[:, None] * t)
     else:
         base = np.broadcast_to(np.asarray(omega_user, float), (N, np.size(omega_user)))
-        lo, hi = np.min(base, axis=1), np.max(base, axis=1)
+        # omega = 0 is a pole of a loop with integrators: leave it out of such loops' grids
+        base = np.where((base == 0) & (at0.sum(-1) > 0)[:, None], np.nan, base)
+        lo, hi = np.nanmin(base, axis=1), np.nanmax(base, axis=1)
     # cluster points at lightly damped poles and zeros: omega_d (1 + zeta u); integrators
     # (a rounded multiple eigenvalue at 0 looks lightly damped) get none
     fin = fin & ~at0
@@ -375,10 +383,11 @@ def loop_margin_kernel(factors, tau, *, omega_user=None, skew=0.0, eig_check=Fal
     N = factors[0].A.shape[0]
     tau = np.ascontiguousarray(np.broadcast_to(np.asarray(tau, float), (N,)))
     poles = np.concatenate([f.poles for f in factors], axis=1)
-    n0, nax, P = pole_classes(poles)
+    at0 = np.concatenate([origin_mask(f.poles) for f in factors], axis=1)
+    n0, nax, P = pole_classes(poles, at0)
     zeros = np.concatenate([grid_zeros(f) for f in factors], axis=1)
     ld = _loopscan.loop_data(factors, tau)
-    idx, omega = initial_grid(poles, omega_user, zeros=zeros)
+    idx, omega = initial_grid(poles, omega_user, zeros=zeros, at0=at0)
     if omega_user is None:
         idx, omega = extend_grid(ld, idx, omega, n0)
     start = np.searchsorted(idx, np.arange(N + 1), side="left")
@@ -454,9 +463,16 @@ def loop_margin_kernel(factors, tau, *, omega_user=None, skew=0.0, eig_check=Fal
     dm = _segment_reduce(np.minimum, gi, dmi, N, np.inf)
     # disk margins: grid/golden-section peaks, then the high-frequency limit 1/(1 + D)
     sups, wsup = sc["disk"], sc["disk_w"]
+    # with a delay, L -> D e^{-j w tau} sweeps the circle |L| = |D|: 1/(1 + D e^{j t}) is the
+    # circle of centre 1/(1 - D^2) and radius |D|/|1 - D^2| (D real, |D| != 1)
+    cd = np.asarray(cdisk)[None, :]
     with np.errstate(divide="ignore", invalid="ignore"):
-        vinf = np.abs(1.0 / Finf[:, None] + np.asarray(cdisk)[None, :])
-    vinf = np.where(np.isnan(vinf) | ((tau > 0) & (Dinf != 0))[:, None], np.inf, vinf)
+        vinf = np.abs(1.0 / Finf[:, None] + cd)
+        den = np.abs(1.0 - Dinf**2)[:, None]
+        vrot = np.abs(1.0 / (1.0 - Dinf**2)[:, None] + cd) + np.abs(Dinf)[:, None] / den
+    rot = ((tau > 0) & (Dinf != 0))[:, None]
+    vinf = np.where(rot, np.where(den > 0, vrot, np.inf), vinf)
+    vinf = np.where(np.isnan(vinf), np.inf, vinf)
     at_inf = vinf > sups
     sups = np.where(at_inf, vinf, sups)
     wsup = np.where(at_inf, np.inf, wsup)

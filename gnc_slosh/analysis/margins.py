@@ -82,10 +82,13 @@ class LoopMargins:
         and not counted).
     nyquist_encirclements : int or None
         Net clockwise encirclements of :math:`-1` (None when undefined: undamped
-        open-loop modes on the imaginary axis).
+        open-loop modes on the imaginary axis, an interval the scan could not resolve within
+        its sample limit, too many crossings, or a count that is not an integer).
     consistent : bool
         Eigenvalue and Nyquist counts are both defined and agree (False: one is undefined
-        or, with a delay, the Pade-based count differs; inspect the loop).
+        or, with a delay, the Pade-based count differs; inspect the loop).  For stack
+        results computed without ``eig_check`` it only says that the Nyquist count is
+        defined.
     delay : float
         Pure delay included in the loop, s.
     """
@@ -365,9 +368,12 @@ def _stack_result(r, tau, skew, times) -> MarginStack:
         delay_margin=r["dm"], disk_margin=r["disk"], disk_margin_skewed=r["disk_skew"],
         disk_omega=r["disk_omega"], closed_loop_stable=r["stable"], consistent=r["consistent"],
         open_loop_unstable_poles=r["n_rhp"],
-        closed_loop_unstable_poles=np.where((tau > 0) & np.isfinite(r["z_nyq"]), r["z_nyq"],
-                                            r["z_eig"]),
-        nyquist_encirclements=r["nyq_cw"], gain_crossovers=r["gc"], phase_crossovers=r["pc"],
+        # delay-free: the eigenvalue count where computed; otherwise (and with a delay,
+        # where the Pade-based count is approximate) the Nyquist count
+        closed_loop_unstable_poles=np.where(
+            (tau == 0) & np.isfinite(r["z_eig"]), r["z_eig"],
+            np.where(np.isfinite(r["z_nyq"]), r["z_nyq"], r["z_eig"])),
+        nyquist_encirclements=r["nyq_cw"] + 0.0, gain_crossovers=r["gc"], phase_crossovers=r["pc"],
         delay=tau, skew=skew, times=t, response=r["grid"])
 
 
