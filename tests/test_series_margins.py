@@ -233,3 +233,14 @@ def test_static_gain_factor_and_pure_gain_loop():
     assert m.phase_margin == pytest.approx(ref.phase_margin, rel=1e-12)
     pure = loop_margins(control.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[0.5]]))
     assert pure.closed_loop_stable and pure.gain_margin_upper == math.inf
+
+
+def test_unit_gain_asymptote_is_not_a_crossover():
+    # L = (s+2)/(s+1): |L|^2 = (w^2+4)/(w^2+1) > 1 for every w, so no gain crossover (a
+    # rounding-level sign change near 1e8 rad/s used to give a delay margin of 3e-8 s)
+    m = loop_margins(control.ss(control.tf([1.0, 2.0], [1.0, 1.0])))
+    assert m.gain_crossover_omega.size == 0
+    assert m.phase_margin == math.inf and m.delay_margin == math.inf
+    # a genuine crossover of the same family is kept: L = (s+2)/(2s+1), |L| = 1 at w = 1
+    m = loop_margins(control.ss(control.tf([1.0, 2.0], [2.0, 1.0])))
+    assert m.gain_crossover_omega == pytest.approx([1.0], rel=1e-12)

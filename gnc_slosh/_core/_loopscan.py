@@ -449,6 +449,11 @@ def _crossing(E, S, ia, ib, kind, ws, Ls, k, n):
     if kind == 1 and not (abs(yb - ya) < math.pi and S[ia, 6] > -math.inf
                           and S[ib, 6] > -math.inf):
         return n
+    # an asymptote at the crossing level (e.g. |L| -> 1 as w -> inf for L = (s+2)/(s+1)): both
+    # ends at rounding level and a flat log-slope -- a sign change of noise, not a crossing
+    if max(abs(ya), abs(yb)) < 1e-9 and max(abs(S[ia, 0] * S[ia, 9 + kind]),
+                                            abs(S[ib, 0] * S[ib, 9 + kind])) < 1e-6:
+        return n
     x, fx = _newton(E, S[ia, 0], S[ib, 0], ya, yb, kind)
     if not (math.isfinite(fx) and abs(fx) < ROOT_TOL):
         return n
