@@ -59,7 +59,6 @@ def stacked(fn, *arrays):
 COND_MAX = 1e6
 
 _SOLVE_CHUNK = 200_000  # (point, frequency) pairs per batched solve
-_EVAL_CHUNK = 16_384   # samples per modal evaluation block
 
 
 class ModalData:
@@ -228,34 +227,13 @@ def siso_eval(md: ModalData, idx, omega, *, derivative: bool = False):
     Notes
     -----
     Modal form :math:`G = D + \sum_i r_i/(j\omega-\lambda_i)`, :math:`r_i = c_i b_i`,
-    :math:`dG/d\omega = -j\sum_i r_i/(j\omega-\lambda_i)^2`.
+    :math:`dG/d\omega = -j\sum_i r_i/(j\omega-\lambda_i)^2` (complex Schur form where the
+    eigenvectors are ill conditioned); the compiled evaluator of
+    :mod:`gnc_slosh._core._loopscan`.
     """
-    idx = np.asarray(idx)
-    omega = np.asarray(omega, dtype=float)
-    s = 1j * omega
-    G = np.empty(idx.shape, complex)
-    dG = np.empty(idx.shape, complex) if derivative else None
-    ok = md.modal_ok[idx]
-    if ok.any():
-        pos = np.flatnonzero(ok)
-        res, poles, d = md.residues, md.poles, md.D[:, 0, 0]
-        for lo in range(0, pos.size, _EVAL_CHUNK):  # chunks keep (M, n) temporaries in cache
-            pk = pos[lo:lo + _EVAL_CHUNK]
-            ii = idx[pk]
-            r = res[ii]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                q = 1.0 / (s[pk, None] - poles[ii])
-                G[pk] = d[ii] + np.einsum("ij,ij->i", r, q)
-                if derivative:
-                    dG[pk] = -1j * np.einsum("ij,ij->i", r, q * q)
-    bad = ~ok
-    if bad.any():
-        ii = idx[bad]
-        Gb, dGb = _solve_eval(md.A[ii], md.B[ii], md.C[ii], md.D[ii], s[bad], derivative)
-        G[bad] = Gb[:, 0, 0]
-        if derivative:
-            dG[bad] = dGb[:, 0, 0]
-    return (G, dG) if derivative else G
+    from ._loopscan import eval_flat, loop_data   # the margin engine's compiled evaluator
+    return eval_flat(loop_data([md], np.zeros(md.A.shape[0])), np.asarray(idx),
+                     np.asarray(omega, dtype=float), derivative=derivative)
 
 
 def siso_zeros(A, B, C, D, *, shift=None, poles=None):
@@ -352,7 +330,7 @@ def freqresp(A, B, C, D, omega, *, cond_max: float = COND_MAX):
     """
     md = modal_data(A, B, C, D, cond_max=cond_max)
     omega = np.asarray(omega, dtype=float).ravel()
-    N, n = md.A.shape[0], md.n
+    N = md.A.shape[0]
     p, m = md.D.shape[1:]
     k = omega.size
     out = np.empty((N, p, m, k), complex)

@@ -18,8 +18,8 @@ import math
 import numpy as np
 
 from . import _loopscan
-from ._loopscan import MAG_FLOOR, MAX_DLOGMAG, MAX_DPHASE  # noqa: F401  (re-exported)
 from .freqresp import ModalData, siso_zeros, stacked
+from .interconnect import series_chain
 
 __all__ = ["pole_classes", "grid_zeros", "initial_grid", "extend_grid", "loop_margin_kernel"]
 
@@ -296,19 +296,7 @@ def _with_pade(A, B, C, D, tau):
 
 def _series_ss(factors):
     """Dense series connection (last factor applied last) of SISO ModalData factors."""
-    A, B, C, D = factors[0].A, factors[0].B, factors[0].C, factors[0].D
-    for f in factors[1:]:
-        n1, n2 = A.shape[-1], f.n
-        N = A.shape[0]
-        A2 = np.zeros((N, n1 + n2, n1 + n2))
-        A2[:, :n1, :n1] = A
-        A2[:, n1:, :n1] = f.B @ C
-        A2[:, n1:, n1:] = f.A
-        B = np.concatenate([B, f.B @ D], axis=1)
-        C = np.concatenate([f.D @ C, f.C], axis=2)
-        D = f.D @ D
-        A = A2
-    return A, B, C, D
+    return series_chain([(f.A, f.B, f.C, f.D) for f in factors])
 
 
 def loop_margin_kernel(factors, tau, *, omega_user=None, skew=0.0, eig_check=False,

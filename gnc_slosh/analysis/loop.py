@@ -26,6 +26,7 @@ import control
 import numpy as np
 
 from .. import conventions as cv
+from .._core.interconnect import series as _series
 from ..description.controller import Controller
 from ..errors import InputError
 from .margins import MarginStack, loop_margins_stack, series_margins_stack
@@ -100,24 +101,6 @@ def section_matrices(wz, zz, wp, zp):
     return A, B, C, D
 
 
-def _series(s1, s2):
-    """Stacked series connection: s2 after s1 (y = s2(s1(u)))."""
-    A1, B1, C1, D1 = s1
-    A2, B2, C2, D2 = s2
-    sh = np.broadcast_shapes(A1.shape[:-2], A2.shape[:-2])
-    n1, n2 = A1.shape[-1], A2.shape[-1]
-    A = np.zeros(sh + (n1 + n2, n1 + n2))
-    A[..., :n1, :n1] = A1
-    A[..., n1:, :n1] = B2 @ C1
-    A[..., n1:, n1:] = A2
-    B = np.concatenate([np.broadcast_to(B1, sh + B1.shape[-2:]),
-                        np.broadcast_to(B2 @ D1, sh + (n2, B1.shape[-1]))], axis=-2)
-    C = np.concatenate([np.broadcast_to(D2 @ C1, sh + (C2.shape[-2], n1)),
-                        np.broadcast_to(C2, sh + C2.shape[-2:])], axis=-1)
-    D = np.broadcast_to(D2 @ D1, sh + (C2.shape[-2], B1.shape[-1]))
-    return A, B, C, D
-
-
 def _actuator_matrices(ctrl: Controller):
     act = ctrl.actuator
     if act is None:
@@ -149,12 +132,21 @@ def controller_matrices(ctrl: Controller, times, *, actuator: bool = True):
     K = ctrl.gains.at(t)                      # (N, 4)
     N = t.size
     sysk = (np.zeros((N, 0, 0)), np.zeros((N, 0, 4)), np.zeros((N, 1, 0)), K[:, None, :])
+    for sec in _sections(ctrl, t, actuator):
+        sysk = _series(sysk, sec)
+    return sysk
+
+
+def _sections(ctrl: Controller, t, actuator: bool = True):
+    """SISO dynamic sections after the gains, in order: filters, then the servo (if any)."""
+    out = []
     for f in ctrl.filters:
         p = f.at(t)
-        sysk = _series(sysk, section_matrices(p[:, 0], p[:, 1], p[:, 2], p[:, 3]))
-    if actuator:
-        sysk = _series(sysk, _actuator_matrices(ctrl))
-    return sysk
+        out.append(section_matrices(p[:, 0], p[:, 1], p[:, 2], p[:, 3]))
+    if actuator and ctrl.actuator is not None:
+        out.append(tuple(np.broadcast_to(m, (t.size,) + m.shape)
+                         for m in _actuator_matrices(ctrl)))
+    return out
 
 
 def loop_matrices(plant_A, plant_B, plant_C, plant_D, ctrl: Controller, times):
@@ -197,14 +189,8 @@ def loop_factors(plant_A, plant_B, plant_C, plant_D, ctrl: Controller, times):
     t = np.atleast_1d(np.asarray(times, float))
     K = ctrl.gains.at(t)[:, None, :]                            # (N, 1, 4)
     A, B = np.asarray(plant_A, float), np.asarray(plant_B, float)
-    out = [(A, B, K @ np.asarray(plant_C, float), K @ np.asarray(plant_D, float))]
-    for f in ctrl.filters:
-        p = f.at(t)
-        out.append(section_matrices(p[:, 0], p[:, 1], p[:, 2], p[:, 3]))
-    if ctrl.actuator is not None:
-        N = t.size
-        out.append(tuple(np.broadcast_to(m, (N,) + m.shape) for m in _actuator_matrices(ctrl)))
-    return out
+    return [(A, B, K @ np.asarray(plant_C, float), K @ np.asarray(plant_D, float))] \
+        + _sections(ctrl, t)
 
 
 def _check_break_at(break_at, source):
@@ -221,11 +207,8 @@ def sensor_loop_matrices(plant_A, plant_B, plant_C, plant_D, ctrl: Controller, t
 
     Parameters
     ----------
-    plant_A, plant_B, plant_C, plant_D : ndarray
-        Plant stacks ``(N, n, n)``, ``(N, n, 1)`` (the ``delta_tvc`` column),
-        ``(N, 4, n)``, ``(N, 4, 1)`` (the ``SENSORS`` rows).
-    ctrl : Controller
-    times : array_like, shape (N,)
+    plant_A, plant_B, plant_C, plant_D, ctrl, times
+        As in :func:`loop_matrices`.
     sensor : str
         One of ``SENSORS``.
 
@@ -342,10 +325,7 @@ def loop_transfer(plant: control.StateSpace, ctrl: Controller, t: float, *,
         ``L`` with input and output ``break_at``; ``L = -(return signal)/(injected
         signal)`` so that the closed loop is :math:`1/(1+L)`.
     """
-    valid = (cv.DELTA_TVC,) + SENSORS
-    if break_at not in valid:
-        raise InputError("loop_transfer", "break_at", break_at,
-                         f"must be one of {', '.join(valid)}")
+    _check_break_at(break_at, "loop_transfer")
     from ..models.pitch_plane import require_signals
     require_signals(plant, "loop_transfer", outputs=SENSORS, inputs=(cv.DELTA_TVC,))
     K = controller_model(ctrl, t)

@@ -45,9 +45,10 @@ import numpy as np
 
 from .. import conventions as cv
 from ..errors import InputError
+from .._core.interconnect import series as _series
 from . import tunable
 from .hinfstruct import HinfStructResult, hinfstruct
-from .weights import complementary_weight, sensitivity_weight
+from .weights import complementary_weight
 
 __all__ = ["pade_delay", "servo", "attitude_design_plant", "attitude_block", "initial_pd",
            "ScheduledDesign", "design_schedule", "scheduled_controller", "scheduled_margins"]
@@ -101,16 +102,6 @@ def servo(omega=None, damping_ratio=None):
         return np.array([[-omega]]), np.array([[omega]]), np.array([[1.0]]), np.zeros((1, 1))
     return (np.array([[0.0, 1.0], [-omega**2, -2 * damping_ratio * omega]]),
             np.array([[0.0], [omega**2]]), np.array([[1.0, 0.0]]), np.zeros((1, 1)))
-
-
-def _series(s1, s2):
-    """u -> s1 -> s2 for (A, B, C, D) tuples."""
-    A1, B1, C1, D1 = s1
-    A2, B2, C2, D2 = s2
-    n1, n2 = A1.shape[0], A2.shape[0]
-    A = np.zeros((n1 + n2, n1 + n2))
-    A[:n1, :n1], A[n1:, :n1], A[n1:, n1:] = A1, B2 @ C1, A2
-    return A, np.vstack([B1, B2 @ D1]), np.hstack([D2 @ C1, C2]), D2 @ D1
 
 
 def _decoupled_states(A, C):
