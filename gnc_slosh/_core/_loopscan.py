@@ -14,19 +14,25 @@ side), or, for a factor whose eigenvector matrix is ill conditioned, in complex 
 (back substitution in :math:`(sI - T_f)x = Q_f^H b_f`).  Then
 
 .. math:: L(j\omega) = e^{-j\omega\tau}\prod_f G_f(j\omega), \qquad
-          \frac{dL}{d\omega} \text{ by the product rule},\;
-          \frac{dG_f}{d\omega} = -j\sum_i \frac{r_{fi}}{(j\omega-\lambda_{fi})^2}.
+          \frac{dL}{d\omega} \text{ by the product rule}.
 
-No transfer-function polynomial is formed anywhere.
+The modal sum of a factor is evaluated as a sum of real second-order terms (a conjugate
+pair, or two real poles, per term; :func:`second_order_terms`): one division per pole pair,
+vectorised.  No transfer-function polynomial is formed anywhere (each term is the partial
+fraction of one pole pair, not a coefficient expansion of the loop).
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
+import warnings
 from typing import NamedTuple
 
 import numba
 import numpy as np
+from numba.core import types
+from numba.extending import overload
 
 __all__ = ["LoopData", "loop_data", "eval_flat", "scan"]
 
@@ -46,20 +52,21 @@ _STACK = 2 * MAX_DEPTH + 4
 
 
 class LoopData(NamedTuple):
-    """Stack of ``N`` SISO loops as products of ``nf`` factors (kernel container).
+    r"""Stack of ``N`` SISO loops as products of ``nf`` factors (kernel container).
 
     Attributes
     ----------
-    poles, res : ndarray, shape (N, n), complex
-        Poles and residues of all factors side by side (factor ``f`` in columns
-        ``fstart[f]:fstart[f + 1]``).
+    pz : ndarray, shape (N, 4, nt)
+        The modal sums of all factors as real second-order terms
+        (:func:`second_order_terms`), side by side (factor ``f`` in columns
+        ``fstart[f]:fstart[f + 1]``), rows :math:`n_0, n_1, c_0, c_1` (contiguous real rows:
+        the inner sum runs vectorised on unit-stride data).
     fstart : ndarray of int, shape (nf + 1,)
-        Column offsets of the factors.
+        Column offsets of the factors' terms.
     d : ndarray, shape (N, nf)
         Feedthrough of each factor.
     fmap : ndarray of int, shape (N, nf)
-        -1 for a factor in modal form, otherwise its row in ``ft, fb, fc``; ``fmap[k, 0] ==
-        -2`` marks a loop whose factors are all in modal form (fast path).
+        -1 for a factor in modal form, otherwise its row in ``ft, fb, fc``.
     ft, fb, fc : ndarray, shapes (M, nm, nm), (M, nm), (M, nm), complex
         Complex Schur form :math:`T = Q^H A Q` (upper triangular, padded with -1 on the
         diagonal), :math:`Q^H b` and :math:`c Q` of the factors whose eigenvector matrix is
@@ -68,8 +75,7 @@ class LoopData(NamedTuple):
         Pure delays, s.
     """
 
-    poles: np.ndarray
-    res: np.ndarray
+    pz: np.ndarray
     fstart: np.ndarray
     d: np.ndarray
     fmap: np.ndarray
@@ -77,6 +83,88 @@ class LoopData(NamedTuple):
     fb: np.ndarray
     fc: np.ndarray
     tau: np.ndarray
+
+    @property
+    def modal_rows(self):
+        """Loops whose factors are all in modal form (compiled without the Schur path)."""
+        return np.flatnonzero((self.fmap < 0).all(axis=1))
+
+    @property
+    def schur_rows(self):
+        """Loops with at least one factor in Schur form."""
+        return np.flatnonzero((self.fmap >= 0).any(axis=1))
+
+    def take(self, rows):
+        """Sub-stack of the loops ``rows`` (the Schur data is shared)."""
+        return self._replace(pz=self.pz[rows], d=self.d[rows], fmap=self.fmap[rows],
+                             tau=self.tau[rows])
+
+
+def second_order_terms(poles, res):
+    r"""Modal sum as a sum of real second-order terms :math:`(n_1 s + n_0)/(s^2 + c_1 s + c_0)`.
+
+    Parameters
+    ----------
+    poles, res : ndarray, shape (N, n), complex
+        Poles (closed under conjugation, as LAPACK returns them for a real matrix) and
+        residues of ``N`` SISO systems.
+
+    Returns
+    -------
+    ndarray, shape (N, 4, nt)
+        Rows :math:`n_0, n_1, c_0, c_1` of the terms; ``nt`` is the largest count over the
+        stack, shorter rows are padded with the zero term :math:`0/(s^2 + s + 1)`.
+
+    Notes
+    -----
+    A conjugate pair :math:`\lambda, \bar\lambda` with residues :math:`r, \bar r` gives
+    :math:`n_1 = 2\,\mathrm{Re}\,r`, :math:`n_0 = -2\,\mathrm{Re}(r\bar\lambda)`,
+    :math:`c_1 = -2\,\mathrm{Re}\,\lambda`, :math:`c_0 = |\lambda|^2`; two real poles
+    :math:`p, q` with residues :math:`r, u` give :math:`n_1 = r + u`,
+    :math:`n_0 = -(r q + u p)`, :math:`c_1 = -(p + q)`, :math:`c_0 = p q`; an odd real pole
+    is paired with :math:`q = -\max(1, |p|)`, :math:`u = 0` (a cancelled pole-zero pair
+    off the imaginary axis).  The residue of :math:`\bar\lambda` is taken as the conjugate
+    of that of :math:`\lambda` (and real poles' residues as real), so that every term is real.
+    Half as many divisions per frequency as the first-order sum, and no conjugate
+    rounding asymmetry.  Conditioning at :math:`s = j\omega` is that of the factored form:
+    :math:`c_0 - \omega^2` cancels only where :math:`|c_1\omega|` carries the value.
+    """
+    P = np.asarray(poles, complex)
+    R = np.asarray(res, complex)
+    N, n = P.shape
+    if n == 0:
+        return np.zeros((N, 4, 0))
+    key = np.where(P.imag > 0, 0, np.where(P.imag == 0, 1, 2))
+    order = np.argsort(key, axis=1, kind="stable")
+    P = np.take_along_axis(P, order, axis=1)
+    R = np.take_along_axis(R, order, axis=1)
+    nu = (key == 0).sum(axis=1)
+    nr = (key == 1).sum(axis=1)
+    nt = int(np.max(nu + (nr + 1) // 2))
+    j = np.arange(nt)[None, :]
+    pair = j < nu[:, None]
+    # real-pole terms: sorted positions nu + 2 (j - nu) and the next one
+    i1 = np.clip(nu[:, None] + 2 * (j - nu[:, None]), 0, n - 1)
+    i2 = np.clip(i1 + 1, 0, n - 1)
+    real_ok = ~pair & (2 * (j - nu[:, None]) < nr[:, None])
+    second = ~pair & (2 * (j - nu[:, None]) + 1 < nr[:, None])
+    ip = np.where(pair, np.clip(j, 0, n - 1), i1)
+    lam = np.take_along_axis(P, ip, axis=1)
+    r = np.take_along_axis(R, ip, axis=1)
+    p = lam.real
+    q = np.where(second, np.take_along_axis(P, i2, axis=1).real, -np.maximum(1.0, np.abs(p)))
+    u = np.where(second, np.take_along_axis(R, i2, axis=1).real, 0.0)
+    out = np.empty((N, 4, nt))
+    out[:, 0] = np.where(pair, -2.0 * (r * lam.conj()).real, -(r.real * q + u * p))
+    out[:, 1] = np.where(pair, 2.0 * r.real, r.real + u)
+    out[:, 2] = np.where(pair, np.abs(lam) ** 2, p * q)
+    out[:, 3] = np.where(pair, -2.0 * lam.real, -(p + q))
+    pad = ~pair & ~real_ok
+    out[:, 0] = np.where(pad, 0.0, out[:, 0])
+    out[:, 1] = np.where(pad, 0.0, out[:, 1])
+    out[:, 2] = np.where(pad, 1.0, out[:, 2])
+    out[:, 3] = np.where(pad, 1.0, out[:, 3])
+    return out
 
 
 def loop_data(factors, tau) -> LoopData:
@@ -100,22 +188,19 @@ def loop_data(factors, tau) -> LoopData:
     N = factors[0].A.shape[0]
     nf = len(factors)
     nm = max(1, max(f.n for f in factors))
-    fstart = np.concatenate([[0], np.cumsum([f.n for f in factors])]).astype(np.int64)
-    poles = np.zeros((N, fstart[-1]), complex)
-    res = np.zeros((N, fstart[-1]), complex)
-    d = np.empty((N, nf))
-    fmap = np.full((N, nf), -1, np.int64)
     bad = [(j, np.flatnonzero(~f.modal_ok)) for j, f in enumerate(factors)]
     M = sum(b.size for _, b in bad)
     ft = np.zeros((max(M, 1), nm, nm), complex)
     fb = np.zeros((max(M, 1), nm), complex)
     fc = np.zeros((max(M, 1), nm), complex)
+    d = np.empty((N, nf))
+    fmap = np.full((N, nf), -1, np.int64)
+    terms = []
     row = 0
     for j, f in enumerate(factors):
         n = f.n
-        poles[:, fstart[j]:fstart[j + 1]] = f.poles
-        res[:, fstart[j]:fstart[j + 1]] = f.residues
         d[:, j] = f.D[:, 0, 0]
+        r = f.residues.copy()
         for k in bad[j][1]:
             T, Q = scipy.linalg.schur(f.A[k], output="complex")
             ft[row] = -np.eye(nm)
@@ -123,13 +208,18 @@ def loop_data(factors, tau) -> LoopData:
             fb[row, :n] = Q.conj().T @ f.B[k, :, 0]
             fc[row, :n] = f.C[k, 0, :] @ Q
             fmap[k, j] = row
+            r[k] = 0.0                   # evaluated in Schur form
             row += 1
-    fmap[(fmap < 0).all(axis=1), 0] = -2          # marks loops with every factor modal
-    return LoopData(poles, res, fstart, d, fmap, ft, fb, fc,
+        terms.append(second_order_terms(f.poles, r))
+    fstart = np.concatenate([[0], np.cumsum([t.shape[-1] for t in terms])]).astype(np.int64)
+    pz = np.ascontiguousarray(np.concatenate(terms, axis=-1)) if terms else np.zeros((N, 4, 0))
+    return LoopData(pz, fstart, d, fmap, ft, fb, fc,
                     np.ascontiguousarray(np.broadcast_to(np.asarray(tau, float), (N,))))
 
 
-_jit = dict(cache=True, error_model="numpy", fastmath=False)
+#: Compiled with reassociation and contraction allowed (vectorised sums, fused
+#: multiply-adds) but IEEE infinities, NaN and signed zeros kept (the scan relies on them).
+_jit = dict(cache=True, error_model="numpy", fastmath={"reassoc", "contract", "arcp"})
 
 
 @numba.njit(inline="always", **_jit)
@@ -171,66 +261,110 @@ def _schur(ft, fb, fc, m, dk, w, ws):
 
 
 @numba.njit(inline="always", **_jit)
-def _modal(P, R, dk, lo, hi, w):
-    """G_f(jw) and dG_f/dw of a factor in modal form (real arithmetic:
-    q = 1/(jw - p) = (a - jb)/(a^2 + b^2), a = -Re p, b = w - Im p)."""
-    gr, gi, dr, di = dk, 0.0, 0.0, 0.0
+def _modal(Z, dk, lo, hi, w):
+    """G_f(jw) and dG_f/dw of a factor in modal form, summed over its second-order terms
+    G_t = N/D, N = n0 + j n1 w, D = c0 - w^2 + j c1 w (``Z`` the (4, nt) rows of
+    :attr:`LoopData.pz`, :func:`second_order_terms`); dG_t/dw = (j n1 - G_t dD/dw)/D,
+    dD/dw = -2w + j c1.  Real arithmetic, one division per term."""
+    gr, gi, hr, hi_ = dk, 0.0, 0.0, 0.0
+    w2 = w * w
     for i in range(lo, hi):
-        r = R[i]
-        rr, ri = r.real, r.imag
-        p = P[i]
-        a = -p.real
-        b = w - p.imag
-        inv = 1.0 / (a * a + b * b)
-        qr, qi = a * inv, -b * inv
-        tr, ti = rr * qr - ri * qi, rr * qi + ri * qr
+        n0, n1, c0, c1 = Z[0, i], Z[1, i], Z[2, i], Z[3, i]
+        dr = c0 - w2
+        di = c1 * w
+        inv = 1.0 / (dr * dr + di * di)
+        ni = n1 * w
+        tr = (n0 * dr + ni * di) * inv
+        ti = (ni * dr - n0 * di) * inv
+        er = 2.0 * w * tr + ti * c1            # j n1 - G dD/dw
+        ei = n1 - tr * c1 + 2.0 * w * ti
         gr += tr
         gi += ti
-        dr += tr * qr - ti * qi
-        di += tr * qi + ti * qr
-    return complex(gr, gi), complex(di, -dr)          # dG = -j (dr + j di)
+        hr += (er * dr + ei * di) * inv
+        hi_ += (ei * dr - er * di) * inv
+    return complex(gr, gi), complex(hr, hi_)
+
+
+@numba.njit(inline="always", **_jit)
+def _delayed(L, dL, t, w):
+    """L e^{-jwt} and its omega-derivative."""
+    if t == 0.0:
+        return L, dL
+    ph = complex(math.cos(w * t), -math.sin(w * t))
+    return L * ph, (dL - 1j * t * L) * ph
+
+
+def _eval_modal(Z, fs, dk, mk, sch, ws, t, w):
+    """L(jw) and dL/dw (delay included) of a loop whose factors are all in modal form; the
+    factors multiply (product rule for the derivative)."""
+    nf = fs.size - 1
+    L, dL = _modal(Z, dk[0], fs[0], fs[1], w)
+    for f in range(1, nf):
+        G, dG = _modal(Z, dk[f], fs[f], fs[f + 1], w)
+        dL = dL * G + L * dG
+        L = L * G
+    return _delayed(L, dL, t, w)
+
+
+def _eval_mixed(Z, fs, dk, mk, sch, ws, t, w):
+    """As :func:`_eval_modal`, the factors with ``mk >= 0`` in Schur form ``sch = (ft, fb,
+    fc)`` (back substitution, workspace ``ws``)."""
+    nf = fs.size - 1
+    L, dL = 1.0 + 0j, 0.0 + 0j
+    for f in range(nf):
+        if mk[f] >= 0:
+            G, dG = _schur(sch[0], sch[1], sch[2], mk[f], dk[f], w, ws)
+        else:
+            G, dG = _modal(Z, dk[f], fs[f], fs[f + 1], w)
+        dL = dL * G + L * dG
+        L = L * G
+    return _delayed(L, dL, t, w)
+
+
+@contextlib.contextmanager
+def _quiet_compile():
+    """Silence numba's internal ``NumbaIRAssumptionWarning`` (a pedantic SSA check that
+    fires when the overload below is inlined; the compiled code is verified against the
+    non-inlined build: identical crossings) during a first, uncached compile."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", numba.core.errors.NumbaIRAssumptionWarning)
+        yield
+
+
+def _evaluate(Z, fs, dk, mk, sch, ws, t, w):
+    """L(jw), dL/dw of one loop (compiled: :func:`_eval_modal` when ``sch`` is None,
+    :func:`_eval_mixed` otherwise)."""
+    if sch is None:
+        return _eval_modal(Z, fs, dk, mk, sch, ws, t, w)
+    return _eval_mixed(Z, fs, dk, mk, sch, ws, t, w)
+
+
+@overload(_evaluate, inline="always", jit_options=_jit)
+def _evaluate_typed(Z, fs, dk, mk, sch, ws, t, w):
+    # chosen by the type of ``sch`` at compile time: the Schur path's mere presence, even
+    # untaken, makes the modal sum ~2x slower (the arrays it passes must live in memory)
+    return _eval_modal if isinstance(sch, types.NoneType) else _eval_mixed
 
 
 @numba.njit(inline="always", **_jit)
 def _ev(E, w):
-    """L(jw) and dL/dw (delay included) of one loop, ``E = (P, R, fstart, d, fmap, ft, fb, fc,
-    tau, workspace)`` its slice of :class:`LoopData` (:func:`_slice`); the factors multiply
-    (product rule for the derivative)."""
-    P, R, fs, dk, mk, ft, fb, fc, t, ws = E
-    nf = fs.size - 1
-    if mk[0] == -2:                     # every factor in modal form (the common case)
-        L, dL = _modal(P, R, dk[0], fs[0], fs[1], w)
-        for f in range(1, nf):
-            G, dG = _modal(P, R, dk[f], fs[f], fs[f + 1], w)
-            dL = dL * G + L * dG
-            L = L * G
-    else:
-        L, dL = 1.0 + 0j, 0.0 + 0j
-        for f in range(nf):
-            if mk[f] < 0:
-                G, dG = _modal(P, R, dk[f], fs[f], fs[f + 1], w)
-            else:
-                G, dG = _schur(ft, fb, fc, mk[f], dk[f], w, ws)
-            dL = dL * G + L * dG
-            L = L * G
-    if t != 0.0:
-        ph = np.exp(-1j * w * t)
-        dL = (dL - 1j * t * L) * ph
-        L = L * ph
-    return L, dL
+    """L(jw), dL/dw of one loop, ``E = (Z, fstart, d, fmap, sch, workspace, tau)`` its slice
+    of :class:`LoopData` (:func:`_slice`)."""
+    return _evaluate(E[0], E[1], E[2], E[3], E[4], E[5], E[6], w)
 
 
-@numba.njit(**_jit)
-def _slice(ld, k, ws):
-    poles, res, fstart, d, fmap, ft, fb, fc, tau = ld
-    return (poles[k], res[k], fstart, d[k], fmap[k], ft, fb, fc, tau[k], ws)
+@numba.njit(inline="always", **_jit)
+def _slice(pz, fstart, d, fmap, sch, tau, k, ws):
+    """The evaluation tuple of loop ``k`` (``sch``: None, or (ft, fb, fc))."""
+    return (pz[k], fstart, d[k], fmap[k], sch, ws, tau[k])
 
 
-@numba.njit(**_jit)
-def _eval_flat(ld, idx, omega, out, dout):
-    ws = np.empty((2, ld[5].shape[1]), np.complex128)
-    for j in range(idx.size):
-        out[j], dout[j] = _ev(_slice(ld, idx[j], ws), omega[j])
+@numba.njit(parallel=True, **_jit)
+def _eval_flat(pz, fstart, d, fmap, sch, tau, idx, omega, out, dout):
+    nm = 1 if sch is None else sch[0].shape[1]
+    for j in numba.prange(idx.size):
+        ws = np.empty((2, nm), np.complex128)
+        out[j], dout[j] = _ev(_slice(pz, fstart, d, fmap, sch, tau, idx[j], ws), omega[j])
 
 
 def eval_flat(ld: LoopData, idx, omega, derivative: bool = False):
@@ -239,7 +373,15 @@ def eval_flat(ld: LoopData, idx, omega, derivative: bool = False):
     omega = np.ascontiguousarray(omega, float)
     out = np.empty(idx.size, complex)
     dout = np.empty(idx.size, complex)
-    _eval_flat(tuple(ld), idx, omega, out, dout)
+    schur = (ld.fmap[idx] >= 0).any(axis=1) if idx.size else np.zeros(0, bool)
+    for sel, sch in ((~schur, None), (schur, (ld.ft, ld.fb, ld.fc))):
+        if sel.any():
+            o = np.empty(int(sel.sum()), complex)
+            do = np.empty_like(o)
+            with _quiet_compile():
+                _eval_flat(ld.pz, ld.fstart, ld.d, ld.fmap, sch, ld.tau, idx[sel],
+                           omega[sel], o, do)
+            out[sel], dout[sel] = o, do
     return (out, dout) if derivative else out
 
 
@@ -467,12 +609,13 @@ def _crossing(E, S, ia, ib, kind, ws, Ls, k, n):
 
 
 @numba.njit(parallel=True, **_jit)
-def _scan(ld, start, grid, cdisk, keep, gc_w, gc_L, gc_n, pc_w, pc_L, pc_n, wind, ends, disk,
-          disk_w, n_samp, n_unres, resp_w, resp_L):
+def _scan(pz, fstart, d, fmap, sch, tau, rows, start, grid, cdisk, keep, gc_w, gc_L, gc_n,
+          pc_w, pc_L, pc_n, wind, ends, disk, disk_w, n_samp, n_unres, resp_w, resp_L):
     nc = cdisk.size
-    nm = ld[5].shape[1]
-    for k in numba.prange(start.size - 1):
-        E = _slice(ld, k, np.empty((2, nm), np.complex128))
+    nm = 1 if sch is None else sch[0].shape[1]
+    for kk in numba.prange(rows.size):
+        k = rows[kk]
+        E = _slice(pz, fstart, d, fmap, sch, tau, k, np.empty((2, nm), np.complex128))
         i0, i1 = start[k], start[k + 1]
         ng = i1 - i0
         if ng == 0:
@@ -622,8 +765,7 @@ def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 6
         for k0 in range(0, N, KEEP_CHUNK):
             k1 = min(N, k0 + KEEP_CHUNK)
             sl = slice(k0, k1)
-            sub = ld._replace(poles=ld.poles[sl], res=ld.res[sl], d=ld.d[sl], fmap=ld.fmap[sl],
-                              tau=ld.tau[sl])
+            sub = ld.take(sl)
             parts.append(scan(sub, start[k0:k1 + 1] - start[k0], grid[start[k0]:start[k1]],
                               cdisk, keep=True, max_crossings=max_crossings))
         return _concat_scans(parts, KEEP_CHUNK)
@@ -644,9 +786,15 @@ def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 6
     width = int(np.max(np.diff(start), initial=0)) + MAX_SAMPLES + 1 if keep else 1
     resp_w = np.zeros((N if keep else 1, width))
     resp_L = np.zeros((N if keep else 1, width), complex)
-    _scan(tuple(ld), np.ascontiguousarray(start, np.int64), np.ascontiguousarray(grid, float),
-          cd, keep, gc_w, gc_L, gc_n, pc_w, pc_L, pc_n, wind, ends, disk, disk_w, n_samp,
-          n_unres, resp_w, resp_L)
+    start = np.ascontiguousarray(start, np.int64)
+    grid = np.ascontiguousarray(grid, float)
+    # loops with every factor modal, then the others (compiled with the Schur path)
+    for rows, sch in ((ld.modal_rows, None), (ld.schur_rows, (ld.ft, ld.fb, ld.fc))):
+        if rows.size:
+            with _quiet_compile():
+                _scan(ld.pz, ld.fstart, ld.d, ld.fmap, sch, ld.tau, rows, start, grid, cd,
+                      keep, gc_w, gc_L, gc_n, pc_w, pc_L, pc_n, wind, ends, disk, disk_w,
+                      n_samp, n_unres, resp_w, resp_L)
     out = dict(wind=wind, L_first=ends[:, 0], L_second=ends[:, 1], L_last=ends[:, 2],
                w_first=ends[:, 3].real, w_second=ends[:, 4].real, disk=disk, disk_w=disk_w,
                n_samples=n_samp, unresolved=n_unres, overflow=(gc_n > maxc) | (pc_n > maxc))
