@@ -147,6 +147,67 @@ def test_grid_zeros_match_pencil_zeros():
                                rtol=1e-9)
 
 
+def _dense_response(A, B, C, D, w):
+    """C (jw I - A)^-1 B + D by dense complex solves (independent of any modal form)."""
+    n = A.shape[-1]
+    s = 1j * w[None, :, None, None]
+    X = np.linalg.solve(s * np.eye(n) - A[:, None], B[:, None])
+    return (C[:, None] @ X)[..., 0, 0] + D[:, None, 0, 0]
+
+
+def test_factor_data_pole_zero_residues_match_dense_solves():
+    # feedthrough and relative degree one take the pole-zero residues; relative degree two and
+    # a repeated pole fall back to the eigenvector form; every row reproduces dense solves,
+    # including lightly damped (zeta = 1e-3) modes
+    from gnc_slosh._core.freqresp import siso_zeros
+    from gnc_slosh._core.margins import factor_data
+    rng = np.random.default_rng(11)
+    n, N = 8, 40
+    A = rng.standard_normal((N, n, n))
+    # two lightly damped modes on every system, coupled in by a random similarity
+    for k in range(N):
+        blk = np.zeros((n, n))
+        blk[:4, :4] = np.kron(np.eye(2), [[0, 1], [0, 0]])
+        for i, wn in enumerate((rng.uniform(1, 5), rng.uniform(6, 20))):
+            blk[2 * i + 1, 2 * i] = -wn ** 2
+            blk[2 * i + 1, 2 * i + 1] = -2e-3 * wn
+        blk[4:, 4:] = A[k, 4:, 4:] - 3 * np.eye(n - 4)
+        T = np.eye(n) + 0.3 * rng.standard_normal((n, n))
+        A[k] = T @ blk @ np.linalg.inv(T)
+    B = rng.standard_normal((N, n, 1))
+    C = rng.standard_normal((N, 1, n))
+    w = np.concatenate([np.geomspace(1e-2, 1e2, 200), np.linalg.eigvals(A).imag.ravel()])
+    w = np.unique(np.abs(w[np.abs(w) > 1e-3]))[:400]
+    for name, D in {"rd1": np.zeros((N, 1, 1)), "feed": rng.standard_normal((N, 1, 1))}.items():
+        md = factor_data(A, B, C, D)
+        assert md.modal_ok.all() and md.zeros is not None
+        s = 1j * w[None, :, None]
+        got = D[:, None, 0, 0] + np.sum(md.residues[:, None, :] / (s - md.poles[:, None, :]),
+                                        axis=-1)
+        ref = _dense_response(A, B, C, D, w)
+        np.testing.assert_allclose(got, ref, rtol=1e-8, err_msg=name)
+        # every transmission zero (Rosenbrock pencil) is among the grid zeros
+        ref_z = siso_zeros(A, B, C, D)
+        for k in range(N):
+            zk = md.zeros[k][np.isfinite(md.zeros[k])]
+            for z0 in ref_z[k][np.isfinite(ref_z[k])]:
+                assert np.min(np.abs(zk - z0)) <= 1e-7 * max(1.0, abs(z0)), (name, k, z0)
+    # a repeated pole (double integrator) and relative degree two: eigenvector fallback
+    Ad = np.zeros((1, 3, 3))
+    Ad[0, 0, 1] = 1.0
+    Ad[0, 2, 2] = -2.0
+    Bd = np.array([[[0.0], [1.0], [1.0]]])
+    Cd = np.array([[[1.0, 0.5, 1.0]]])
+    md = factor_data(Ad, Bd, Cd, np.zeros((1, 1, 1)))
+    assert not md.modal_ok[0]           # defective: evaluated in Schur form by the scan
+    np.testing.assert_allclose(np.sort(np.abs(md.poles[0])), [0, 0, 2], atol=1e-12)
+    # the zeros of c (sI - A)^-1 b (Rosenbrock pencil) are among the grid zeros
+    zk = md.zeros[0][np.isfinite(md.zeros[0])]
+    for z0 in siso_zeros(Ad, Bd, Cd, np.zeros((1, 1, 1)))[0]:
+        if np.isfinite(z0):
+            assert np.min(np.abs(zk - z0)) <= 1e-9
+
+
 def test_origin_mask_rounded_jordan_block_and_genuine_slow_poles():
     from gnc_slosh._core.margins import origin_mask
     eps = 1e-17

@@ -79,14 +79,18 @@ class ModalData:
         False where the batched solve is used.
     shape : tuple
         The leading (stack) shape of the input.
+    zeros : ndarray, shape (N, k), complex, or None
+        Transmission zeros (NaN-padded) when the constructor computed them (SISO only).
     """
 
-    __slots__ = ("A", "B", "C", "D", "poles", "left", "right", "modal_ok", "shape", "_res")
+    __slots__ = ("A", "B", "C", "D", "poles", "left", "right", "modal_ok", "shape", "zeros",
+                 "_res")
 
-    def __init__(self, A, B, C, D, poles, left, right, modal_ok, shape):
+    def __init__(self, A, B, C, D, poles, left, right, modal_ok, shape, zeros=None):
         self.A, self.B, self.C, self.D = A, B, C, D
         self.poles, self.left, self.right = poles, left, right
         self.modal_ok, self.shape = modal_ok, shape
+        self.zeros = zeros
         self._res = None
 
     @property
@@ -105,7 +109,8 @@ class ModalData:
         """Sub-stack with the flat indices ``keep``."""
         return ModalData(self.A[keep], self.B[keep], self.C[keep], self.D[keep], self.poles[keep],
                          self.left[keep], self.right[keep], self.modal_ok[keep],
-                         (len(np.atleast_1d(keep)),))
+                         (len(np.atleast_1d(keep)),),
+                         None if self.zeros is None else self.zeros[keep])
 
 
 def _modal_parts(A, B, C):

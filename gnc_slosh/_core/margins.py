@@ -18,10 +18,10 @@ import math
 import numpy as np
 
 from . import _loopscan
-from .freqresp import ModalData, siso_zeros, stacked
+from .freqresp import ModalData, modal_data, siso_zeros, stacked
 from .interconnect import series_chain
 
-__all__ = ["pole_classes", "grid_zeros", "initial_grid", "extend_grid", "loop_margin_kernel"]
+__all__ = ["factor_data", "pole_classes", "grid_zeros", "initial_grid", "extend_grid", "loop_margin_kernel"]
 
 _U = np.array([-20.0, -5, -2, -1, -0.5, 0.5, 1, 2, 5, 20])
 _BASE_POINTS = 70
@@ -36,6 +36,13 @@ _PADE_ORDER = 6
 
 
 _MAX_CLUSTER = 6
+#: Pole-zero residues are used where the zero eigenproblem is well scaled (feedthrough
+#: :math:`|d|\rho`, or :math:`|cb|`, at least this fraction of :math:`\|b\|\|c\|`) ...
+ZPK_SCALE = 1e-3
+#: ... and every pole is at least this far (relative to max(1, spectral radius)) from the
+#: others; elsewhere the eigenvector modal form (with its condition check) is used.
+ZPK_GAP = 1e-6
+_ZPK_CHUNK = 1024
 
 
 def origin_mask(poles):
@@ -114,6 +121,85 @@ def pole_classes(poles, at0=None):
     return at0.sum(-1), axis.sum(-1), rhp.sum(-1)
 
 
+def _zpk_parts(A, B, C, D):
+    """Poles, zeros, residues and the validity mask of a stack of SISO systems (one thread)."""
+    N, n = A.shape[0], A.shape[-1]
+    b, c, d = B[:, :, 0], C[:, 0, :], D[:, 0, 0]
+    scale = np.linalg.norm(c, axis=-1) * np.linalg.norm(b, axis=-1)
+    with np.errstate(all="ignore"):
+        lam = np.linalg.eigvals(A).astype(complex)
+        rho = np.maximum(1.0, np.max(np.abs(lam), axis=-1))
+        cb = np.einsum("ki,ki->k", c, b)
+        feed = (np.abs(d) * rho >= ZPK_SCALE * scale) & (scale > 0)
+        rd1 = (d == 0) & (np.abs(cb) >= ZPK_SCALE * scale) & (scale > 0)
+        ok = (feed | rd1) & np.all(np.isfinite(lam), axis=-1)
+        gain = np.where(feed, d, cb)
+        Mz = A.copy()
+        bc = b[:, :, None] * c[:, None, :]
+        Mz[feed] = A[feed] - bc[feed] / d[feed, None, None]
+        Mz[rd1] = A[rd1] - (bc[rd1] / cb[rd1, None, None]) @ A[rd1]
+        z = np.linalg.eigvals(Mz).astype(complex)
+        # relative degree one: c is a left null vector of (I - bc/cb)A; drop that eigenvalue
+        k = np.flatnonzero(rd1)
+        z[k, np.argmin(np.abs(z[k]), axis=-1)] = np.nan
+        res = np.zeros((N, n), complex)
+        gap = np.zeros(N)
+        eye = np.eye(n, dtype=bool)
+        for i0 in range(0, N, _ZPK_CHUNK):
+            sl = slice(i0, min(N, i0 + _ZPK_CHUNK))
+            p = lam[sl]
+            dp = p[:, :, None] - p[:, None, :]                  # p_k - p_j
+            gap[sl] = np.min(np.where(eye, np.inf, np.abs(dp)), axis=(-2, -1))
+            dz = p[:, :, None] - z[sl][:, None, :]               # p_k - z_j
+            term = np.where(np.isnan(dz), 1.0, dz) / np.where(eye, 1.0, dp)
+            res[sl] = gain[sl, None] * np.prod(term, axis=-1)
+        ok &= (gap >= ZPK_GAP * rho) & np.all(np.isfinite(res), axis=-1)
+    return lam, z, res, ok
+
+
+def factor_data(A, B, C, D) -> ModalData:
+    r"""Modal form and zeros of a stack of SISO factors from two eigenvalue problems.
+
+    Parameters
+    ----------
+    A, B, C, D : ndarray, shapes (N, n, n), (N, n, 1), (N, 1, n), (N, 1, 1)
+
+    Returns
+    -------
+    ModalData
+        With ``zeros`` (NaN-padded) for the grid clusters.
+
+    Notes
+    -----
+    The residues come from the pole-zero form :math:`G(s) = k\prod_j(s - z_j)/\prod_i(s -
+    p_i)`: :math:`r_i = k\prod_j(p_i - z_j)/\prod_{l \ne i}(p_i - p_l)`, with the poles the
+    eigenvalues of :math:`A` and the zeros those of :math:`A - b d^{-1} c` (feedthrough,
+    :math:`k = d`) or of :math:`(I - b c/(cb))A` without its eigenvalue at the origin
+    (relative degree one, :math:`k = cb`; Isidori, *Nonlinear Control Systems*, 1995,
+    Sec. 4.3).  Two eigenvalue problems without eigenvectors cost about as much as the
+    eigen-decomposition alone, and the zeros are needed for the grid anyway.  The pole-zero
+    form is used only where both problems are well scaled and the poles are apart
+    (``ZPK_SCALE``, ``ZPK_GAP``; the residue of a pole then has the accuracy of the poles
+    and zeros near it, as the eigenvector form has that of :math:`\kappa(V)`); other
+    loops (relative degree two or more, coincident or defective poles such as the
+    rigid-body double integrators at lift-off) get :func:`~gnc_slosh._core.freqresp.modal_data`
+    and :func:`grid_zeros`.  Tested equal to the eigenvector form.
+    """
+    N, n = A.shape[0], A.shape[-1]
+    if n == 0 or N == 0:
+        return modal_data(A, B, C, D)
+    lam, z, res, ok = stacked(_zpk_parts, A, B, C, D)
+    md = ModalData(A, B, C, D, lam, res[:, None, :], np.ones((N, n, 1), complex),
+                   np.ones(N, bool), (N,), z)
+    bad = np.flatnonzero(~ok)
+    if bad.size:
+        sub = modal_data(A[bad], B[bad], C[bad], D[bad])
+        md.poles[bad], md.modal_ok[bad] = sub.poles, sub.modal_ok
+        md.left[bad], md.right[bad] = sub.left, sub.right
+        md.zeros[bad] = grid_zeros(sub)
+    return md
+
+
 def grid_zeros(md: ModalData):
     r"""Zeros for the grid clusters of a stack of SISO factors (cheap where possible).
 
@@ -133,6 +219,8 @@ def grid_zeros(md: ModalData):
     :math:`n \times n` eigenvalue problem instead of the pencil's solve and
     :math:`(n+1) \times (n+1)` problem.
     """
+    if md.zeros is not None:
+        return md.zeros
     A, B, C, D = md.A, md.B, md.C, md.D
     N, n = A.shape[0], A.shape[-1]
     out = np.full((N, n), np.nan + 0j)

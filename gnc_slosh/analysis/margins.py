@@ -22,8 +22,7 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 
-from .._core.freqresp import modal_data
-from .._core.margins import loop_margin_kernel
+from .._core.margins import factor_data, loop_margin_kernel
 from ..errors import InputError
 
 __all__ = ["LoopMargins", "MarginStack", "loop_margins", "loop_margins_stack",
@@ -354,7 +353,7 @@ def loop_margins_stack(A, B, C, D, *, delay=0.0, omega=None, skew: float = 0.0,
     A, B, C, D, tau, shape = _check_stack(A, B, C, D, delay, src)
     w = _check_omega(omega, src)
     skew = _check_real(skew, src, "skew")
-    md = modal_data(A, B, C, D)
+    md = factor_data(A, B, C, D)
     r = loop_margin_kernel(md, tau, omega_user=w, skew=skew, eig_check=eig_check,
                            keep_response=keep_response)
     return _stack_result(r, tau, skew, times)
@@ -416,7 +415,7 @@ def series_margins_stack(factors, *, delay=0.0, omega=None, skew: float = 0.0, t
     tau = checked[0][4]
     w = _check_omega(omega, src)
     skew = _check_real(skew, src, "skew")
-    mds = [modal_data(*c[:4]) for c in checked]
+    mds = [factor_data(*c[:4]) for c in checked]
     r = loop_margin_kernel(mds, tau, omega_user=w, skew=skew, eig_check=eig_check,
                            keep_response=keep_response)
     return _stack_result(r, tau, skew, times)
