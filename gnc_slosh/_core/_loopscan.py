@@ -427,11 +427,15 @@ def _log(x):
     return math.nan
 
 
-_LN_FLOOR = math.log(MAG_FLOOR)
-_LN_CEIL = math.log(MAG_CEIL)
-#: Sample record layout (float64[11]): w, ln w, Re L, Im L, Re dL, Im dL, ln|L|, arg(-L),
-#: arg(1 + L), Re(dL/L), Im(dL/L).  Transcendentals are computed once per sample.
-_REC = 11
+_FLOOR2 = MAG_FLOOR ** 2
+_CEIL2 = MAG_CEIL ** 2
+_COS_DPHASE = math.cos(MAX_DPHASE)
+_EXP_DLOGMAG = math.exp(2.0 * MAX_DLOGMAG)
+#: Sample record layout (float64[7]): w, ln w, Re L, Im L, |L|^2, Re(dL conj L),
+#: Im(dL conj L).  No transcendental per sample: the resolution tests compare angles by
+#: dot products and magnitudes by ratios; ln|L| and arg(-L) are computed only where a
+#: crossing or a hidden-pair test needs their values.
+_REC = 7
 
 
 @numba.njit(inline="always", **_jit)
@@ -447,20 +451,57 @@ def _record(E, w, lw, buf, i):
     L, dL = _ev(E, w)
     buf[i, 0] = w
     buf[i, 1] = lw
-    buf[i, 2], buf[i, 3], buf[i, 4], buf[i, 5] = L.real, L.imag, dL.real, dL.imag
-    m2 = L.real * L.real + L.imag * L.imag
-    buf[i, 6] = 0.5 * _log(m2) if 1e-300 < m2 < 1e300 else _log(abs(L))
-    buf[i, 7] = _angle(-L)
-    F = 1.0 + L
-    buf[i, 8] = _angle(F) if F != 0 else math.nan
-    q = _div(dL, L)
-    buf[i, 9], buf[i, 10] = q.real, q.imag
+    buf[i, 2], buf[i, 3] = L.real, L.imag
+    buf[i, 4] = L.real * L.real + L.imag * L.imag
+    buf[i, 5] = dL.real * L.real + dL.imag * L.imag
+    buf[i, 6] = dL.imag * L.real - dL.real * L.imag
 
 
 @numba.njit(inline="always", **_jit)
 def _copy(src, i, dst, j):
     for c in range(_REC):
         dst[j, c] = src[i, c]
+
+
+@numba.njit(inline="always", **_jit)
+def _lnabs(S, i):
+    """ln|L| of record ``i`` (-inf at 0)."""
+    m2 = S[i, 4]
+    if 1e-300 < m2 < 1e300:
+        return 0.5 * math.log(m2)
+    return _log(math.hypot(S[i, 2], S[i, 3]))
+
+
+@numba.njit(inline="always", **_jit)
+def _argm(S, i):
+    """arg(-L) of record ``i``, in (-pi, pi]."""
+    return math.atan2(-S[i, 3], -S[i, 2])
+
+
+@numba.njit(inline="always", **_jit)
+def _gsign(S, i):
+    """sign(ln|L|) without the logarithm."""
+    return _sign(S[i, 4] - 1.0)
+
+
+@numba.njit(inline="always", **_jit)
+def _psign(S, i):
+    """sign(arg(-L)) without atan2, except on the real axis (signed zeros as atan2)."""
+    y = -S[i, 3]
+    if y > 0.0:
+        return 1.0
+    if y < 0.0:
+        return -1.0
+    if math.isnan(y) or math.isnan(S[i, 2]):
+        return math.nan
+    return _sign(math.atan2(y, -S[i, 2]))
+
+
+@numba.njit(inline="always", **_jit)
+def _turns(ar, ai, br, bi):
+    """True when the angle between a and b exceeds MAX_DPHASE (False when one is 0)."""
+    dot = ar * br + ai * bi
+    return dot < _COS_DPHASE * math.sqrt(ar * ar + ai * ai) * math.sqrt(br * br + bi * bi)
 
 
 @numba.njit(inline="always", **_jit)
@@ -476,27 +517,34 @@ def _needs_split(S, ia, ib):
     wa, wb = S[ia, 0], S[ib, 0]
     if not (wb > wa * (1 + 1e-12) + 1e-300):
         return False
-    ga, gb = S[ia, 6], S[ib, 6]
-    if not (min(ga, gb) < _LN_CEIL):
+    ma, mb = S[ia, 4], S[ib, 4]
+    if not (min(ma, mb) < _CEIL2):
         return False
-    big = max(ga, gb) > _LN_FLOOR
-    rot = _wrap(S[ib, 7] - S[ia, 7])
-    dph = abs(rot)
-    dmag = abs(gb - ga)
-    dF = abs(_wrap(S[ib, 8] - S[ia, 8]))
-    if big and (dph > MAX_DPHASE or dmag > MAX_DLOGMAG):
+    big = max(ma, mb) > _FLOOR2
+    ar, ai, br, bi = S[ia, 2], S[ia, 3], S[ib, 2], S[ib, 3]
+    if big and (_turns(ar, ai, br, bi) or mb > _EXP_DLOGMAG * ma or ma > _EXP_DLOGMAG * mb):
         return True
-    if dF > MAX_DPHASE:
+    if _turns(1.0 + ar, ai, 1.0 + br, bi):
         return True
-    if big and not math.isfinite(dph):
+    if big and not (math.isfinite(ar) and math.isfinite(ai) and math.isfinite(br)
+                    and math.isfinite(bi)):
         return True
     hx = S[ib, 1] - S[ia, 1]
     if not math.isfinite(hx):
         return False
-    if _hidden(ga, gb, wa * S[ia, 9], wb * S[ib, 9], hx):
-        return True
-    ha = S[ia, 7]
-    return big and _hidden(ha, ha + rot, wa * S[ia, 10], wb * S[ib, 10], hx)
+    # hidden pairs need the slope to change sign inside: only then the values are computed
+    da, db = wa * S[ia, 5] / ma, wb * S[ib, 5] / mb
+    if da * db < 0.0 and _gsign(S, ia) == _gsign(S, ib):
+        if _hidden(_lnabs(S, ia), _lnabs(S, ib), da, db, hx):
+            return True
+    if not big:
+        return False
+    da, db = wa * S[ia, 6] / ma, wb * S[ib, 6] / mb
+    if da * db < 0.0:
+        ha = _argm(S, ia)
+        rot = math.atan2(ar * bi - ai * br, ar * br + ai * bi)
+        return _hidden(ha, ha + rot, da, db, hx)
+    return False
 
 
 @numba.njit(**_jit)
@@ -544,6 +592,15 @@ def _disk_value(L, c):
     return math.inf if math.isnan(v) else v
 
 
+@numba.njit(inline="always", **_jit)
+def _disk_value2(L, c):
+    """|1/(1+L) + c|^2 = |1 + c(1+L)|^2/|1+L|^2 (no square root; inf where 1 + L = 0)."""
+    fr, fi = 1.0 + L.real, L.imag
+    nr, ni = 1.0 + c * fr, c * fi
+    v = (nr * nr + ni * ni) / (fr * fr + fi * fi)
+    return math.inf if math.isnan(v) else v
+
+
 @numba.njit(**_jit)
 def _golden(E, a, b, c):
     """Golden-section maximisation of |1/(1+L) + c| on [a, b]; (max, argmax)."""
@@ -584,17 +641,18 @@ def _keep_peak(pk, v, w, a, b):
 def _crossing(E, S, ia, ib, kind, ws, Ls, k, n):
     """Refine a sign change of ln|L| (kind 0) or arg(-L) (kind 1) between records ``S[ia]``
     and ``S[ib]`` and store it in row ``k`` of ``ws``/``Ls`` (count ``n``); new count."""
-    col = 6 + kind
-    ya, yb = S[ia, col], S[ib, col]
+    if kind == 0:
+        ya, yb = _lnabs(S, ia), _lnabs(S, ib)
+    else:
+        ya, yb = _argm(S, ia), _argm(S, ib)
     if not (math.isfinite(ya) and math.isfinite(yb)) or _sign(ya) == _sign(yb):
         return n
-    if kind == 1 and not (abs(yb - ya) < math.pi and S[ia, 6] > -math.inf
-                          and S[ib, 6] > -math.inf):
+    if kind == 1 and not (abs(yb - ya) < math.pi and S[ia, 4] > 0.0 and S[ib, 4] > 0.0):
         return n
     # an asymptote at the crossing level (e.g. |L| -> 1 as w -> inf for L = (s+2)/(s+1)): both
     # ends at rounding level and a flat log-slope -- a sign change of noise, not a crossing
-    if max(abs(ya), abs(yb)) < 1e-9 and max(abs(S[ia, 0] * S[ia, 9 + kind]),
-                                            abs(S[ib, 0] * S[ib, 9 + kind])) < 1e-6:
+    if max(abs(ya), abs(yb)) < 1e-9 and max(abs(S[ia, 0] * S[ia, 5 + kind] / S[ia, 4]),
+                                            abs(S[ib, 0] * S[ib, 5 + kind] / S[ib, 4])) < 1e-6:
         return n
     x, fx = _newton(E, S[ia, 0], S[ib, 0], ya, yb, kind)
     if not (math.isfinite(fx) and abs(fx) < ROOT_TOL):
@@ -606,6 +664,21 @@ def _crossing(E, S, ia, ib, kind, ws, Ls, k, n):
         ws[k, n] = x
         Ls[k, n] = _ev(E, x)[0]
     return n + 1
+
+
+@numba.njit(inline="always", **_jit)
+def _fwrap(S, ia, ib):
+    """Multiple of 2 pi that the principal-value difference arg(1+L_b) - arg(1+L_a) misses
+    when 1 + L crosses the negative real axis between the samples (only evaluated where
+    Im(1 + L) changes sign, signed zeros as atan2); NaN for a non-finite sample."""
+    ar, ai, br, bi = 1.0 + S[ia, 2], S[ia, 3], 1.0 + S[ib, 2], S[ib, 3]
+    if not (math.isfinite(ar) and math.isfinite(ai) and math.isfinite(br)
+            and math.isfinite(bi)):
+        return math.nan
+    if (math.copysign(1.0, ai) > 0) == (math.copysign(1.0, bi) > 0):
+        return 0.0
+    raw = math.atan2(bi, br) - math.atan2(ai, ar)
+    return _wrap(raw) - raw
 
 
 @numba.njit(parallel=True, **_jit)
@@ -630,14 +703,15 @@ def _scan(pz, fstart, d, fmap, sch, tau, rows, start, grid, cdisk, keep, gc_w, g
         unres = 0
         ngc, npc = 0, 0
         W = 0.0
-        # disk peaks: the PEAKS highest local maxima of |1/(1+L) + c| on the grid, as
+        # disk peaks: the PEAKS highest local maxima of |1/(1+L) + c|^2 on the grid, as
         # (value, sample, left neighbour, right neighbour); the last two samples' values
         pk = np.full((nc, PEAKS, 4), -math.inf)
         vprev = np.empty((nc, 2))
         wprev = np.empty(2)
         L0 = complex(rec[0, 2], rec[0, 3])
+        W = -math.atan2(rec[0, 3], 1.0 + rec[0, 2])     # -arg(1 + L) at the first sample
         for ci in range(nc):
-            v0 = _disk_value(L0, cdisk[ci])
+            v0 = _disk_value2(L0, cdisk[ci])
             vprev[ci, 0], vprev[ci, 1] = -math.inf, v0
         wprev[0], wprev[1] = rec[0, 0], rec[0, 0]
         if keep:
@@ -676,15 +750,15 @@ def _scan(pz, fstart, d, fmap, sch, tau, rows, start, grid, cdisk, keep, gc_w, g
                     top += 2
                     continue
                 # accepted interval: winding of 1 + L, crossings, disk peaks, samples
-                W += _wrap(st[ib, 8] - st[ia, 8])
-                if _sign(st[ia, 6]) != _sign(st[ib, 6]):
+                W += _fwrap(st, ia, ib)
+                if _gsign(st, ia) != _gsign(st, ib):
                     ngc = _crossing(E, st, ia, ib, 0, gc_w, gc_L, k, ngc)
-                if _sign(st[ia, 7]) != _sign(st[ib, 7]):
+                if _psign(st, ia) != _psign(st, ib):
                     npc = _crossing(E, st, ia, ib, 1, pc_w, pc_L, k, npc)
                 b = st[ib, 0]
                 Lb = complex(st[ib, 2], st[ib, 3])
                 for ci in range(nc):
-                    v = _disk_value(Lb, cdisk[ci])
+                    v = _disk_value2(Lb, cdisk[ci])
                     if vprev[ci, 1] >= vprev[ci, 0] and vprev[ci, 1] >= v:
                         _keep_peak(pk[ci], vprev[ci, 1], wprev[1], wprev[0], b)
                     vprev[ci, 0], vprev[ci, 1] = vprev[ci, 1], v
@@ -697,7 +771,9 @@ def _scan(pz, fstart, d, fmap, sch, tau, rows, start, grid, cdisk, keep, gc_w, g
                 ns += 1
                 ends[k, 2] = Lb
         gc_n[k], pc_n[k], n_samp[k], n_unres[k] = ngc, npc, ns, unres
-        wind[k] = W
+        # summed principal increments = arg(1+L) at the last sample - at the first + the
+        # 2 pi corrections where 1 + L crossed the negative real axis
+        wind[k] = W + math.atan2(ends[k, 2].imag, 1.0 + ends[k, 2].real)
         for ci in range(nc):
             if vprev[ci, 1] >= vprev[ci, 0]:            # rising to the last sample
                 _keep_peak(pk[ci], vprev[ci, 1], wprev[1], wprev[0], wprev[1])
@@ -710,9 +786,9 @@ def _scan(pz, fstart, d, fmap, sch, tau, rows, start, grid, cdisk, keep, gc_w, g
                     best, wbest = v, wq
                 if b > a:
                     vg, xg = _golden(E, a, b, cdisk[ci])
-                    if vg > best:
-                        best, wbest = vg, xg
-            disk[k, ci], disk_w[k, ci] = best, wbest
+                    if vg * vg > best:
+                        best, wbest = vg * vg, xg
+            disk[k, ci], disk_w[k, ci] = math.sqrt(best), wbest
     return 0
 
 
