@@ -17,7 +17,8 @@ import math
 
 import numpy as np
 
-from . import _loopscan
+from . import _grid, _loopscan
+from ._residues import pole_zero_residues
 from .freqresp import ModalData, modal_data, siso_zeros, stacked
 from .interconnect import series_chain
 
@@ -42,7 +43,6 @@ ZPK_SCALE = 1e-3
 #: ... and every pole is at least this far (relative to max(1, spectral radius)) from the
 #: others; elsewhere the eigenvector modal form (with its condition check) is used.
 ZPK_GAP = 1e-6
-_ZPK_CHUNK = 1024
 
 
 def origin_mask(poles):
@@ -123,7 +123,6 @@ def pole_classes(poles, at0=None):
 
 def _zpk_parts(A, B, C, D):
     """Poles, zeros, residues and the validity mask of a stack of SISO systems (one thread)."""
-    N, n = A.shape[0], A.shape[-1]
     b, c, d = B[:, :, 0], C[:, 0, :], D[:, 0, 0]
     scale = np.linalg.norm(c, axis=-1) * np.linalg.norm(b, axis=-1)
     with np.errstate(all="ignore"):
@@ -133,26 +132,15 @@ def _zpk_parts(A, B, C, D):
         feed = (np.abs(d) * rho >= ZPK_SCALE * scale) & (scale > 0)
         rd1 = (d == 0) & (np.abs(cb) >= ZPK_SCALE * scale) & (scale > 0)
         ok = (feed | rd1) & np.all(np.isfinite(lam), axis=-1)
-        gain = np.where(feed, d, cb)
-        Mz = A.copy()
-        bc = b[:, :, None] * c[:, None, :]
-        Mz[feed] = A[feed] - bc[feed] / d[feed, None, None]
-        Mz[rd1] = A[rd1] - (bc[rd1] / cb[rd1, None, None]) @ A[rd1]
-        z = np.linalg.eigvals(Mz).astype(complex)
+        # A - b c / d, or (I - b c/(cb)) A = A - b (cA)/(cb): rank-one updates
+        gain = np.where(feed, d, np.where(rd1, cb, 1.0))
+        row = np.where(feed[:, None], c, np.einsum("ki,kij->kj", c, A))
+        row = np.where((feed | rd1)[:, None], row / gain[:, None], 0.0)
+        z = np.linalg.eigvals(A - b[:, :, None] * row[:, None, :]).astype(complex)
         # relative degree one: c is a left null vector of (I - bc/cb)A; drop that eigenvalue
         k = np.flatnonzero(rd1)
         z[k, np.argmin(np.abs(z[k]), axis=-1)] = np.nan
-        res = np.zeros((N, n), complex)
-        gap = np.zeros(N)
-        eye = np.eye(n, dtype=bool)
-        for i0 in range(0, N, _ZPK_CHUNK):
-            sl = slice(i0, min(N, i0 + _ZPK_CHUNK))
-            p = lam[sl]
-            dp = p[:, :, None] - p[:, None, :]                  # p_k - p_j
-            gap[sl] = np.min(np.where(eye, np.inf, np.abs(dp)), axis=(-2, -1))
-            dz = p[:, :, None] - z[sl][:, None, :]               # p_k - z_j
-            term = np.where(np.isnan(dz), 1.0, dz) / np.where(eye, 1.0, dp)
-            res[sl] = gain[sl, None] * np.prod(term, axis=-1)
+        res, gap = pole_zero_residues(lam, z, gain)
         ok &= (gap >= ZPK_GAP * rho) & np.all(np.isfinite(res), axis=-1)
     return lam, z, res, ok
 
@@ -264,44 +252,10 @@ def initial_grid(poles, omega_user=None, zeros=None, at0=None):
     idx : ndarray of int, shape (M,)
     omega : ndarray, shape (M,)
     """
-    N = poles.shape[0]
-    fin = np.isfinite(poles)
-    poles = np.where(fin, poles, 0.0)
-    mag = np.abs(poles)
-    at0 = origin_mask(poles) if at0 is None else at0
-    nz = fin & ~at0
-    wlo = np.min(np.where(nz, mag, np.inf), axis=-1, initial=np.inf)
-    whi = np.max(np.where(nz, mag, 0.0), axis=-1, initial=0.0)
-    wlo = np.where(np.isfinite(wlo), wlo, 1.0)
-    whi = np.where(whi > 0, whi, 1.0)
-    if omega_user is None:
-        lo, hi = 1e-3 * wlo, 1e2 * whi
-        t = np.linspace(0.0, 1.0, _BASE_POINTS)
-        base = np.exp(np.log(lo)[:, None] * (1 - t) + np.log(hi)[:, None] * t)
-    else:
-        base = np.broadcast_to(np.asarray(omega_user, float), (N, np.size(omega_user)))
-        # omega = 0 is a pole of a loop with integrators: leave it out of such loops' grids
-        base = np.where((base == 0) & (at0.sum(-1) > 0)[:, None], np.nan, base)
-        lo, hi = np.nanmin(base, axis=1), np.nanmax(base, axis=1)
-    # cluster points at lightly damped poles and zeros: omega_d (1 + zeta u); integrators
-    # (a rounded multiple eigenvalue at 0 looks lightly damped) get none
-    fin = fin & ~at0
-    if zeros is not None:
-        poles = np.concatenate([poles, np.where(np.isfinite(zeros), zeros, 0.0)], axis=1)
-        fin = np.concatenate([fin, np.isfinite(zeros)], axis=1)
-        mag = np.abs(poles)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        zeta = -poles.real / mag
-    wd = poles.imag
-    light = fin & (wd > 0) & (zeta < 0.5)
-    zeff = np.maximum(zeta, 1e-12)
-    cl = wd[..., None] * (1 + zeff[..., None] * _U)
-    cl = np.where(light[..., None], cl, np.nan).reshape(N, -1)
-    cl = np.where((cl >= lo[:, None]) & (cl <= hi[:, None]) & (cl > 0), cl, np.nan)
-    allw = np.sort(np.concatenate([base, cl], axis=1), axis=1)
-    keep = np.isfinite(allw)
-    idx = np.broadcast_to(np.arange(N)[:, None], allw.shape)[keep]
-    return idx, allw[keep]
+    if at0 is None:
+        fin = np.isfinite(poles)
+        at0 = origin_mask(np.where(fin, poles, 0.0))
+    return _grid.grid(poles, at0, zeros, omega_user, _BASE_POINTS, _U)
 
 
 def extend_grid(ld, idx, omega, n_origin):
