@@ -47,6 +47,7 @@ MAX_SAMPLES = 8000           # refinement samples per loop
 NEWTON_ITERS = 30
 ROOT_TOL = 1e-7              # residual for a refined crossing to be kept
 GOLDEN_ITERS = 28
+PEAK_ITERS = 60             # Illinois iterations on the disk-function slope
 PEAKS = 4                    # local maxima of the disk function refined per loop
 _STACK = 2 * MAX_DEPTH + 4
 
@@ -601,6 +602,72 @@ def _disk_value2(L, c):
     return math.inf if math.isnan(v) else v
 
 
+@numba.njit(inline="always", **_jit)
+def _disk_slope(E, w, c):
+    """|1/(1+L) + c|^2 at ``w`` and a positive multiple of its omega-derivative:
+    with F = 1 + L, N = 1 + cF, v = |N|^2/|F|^2 and dv/dw |F|^4 / 2 =
+    c Re(conj(N) dL)|F|^2 - |N|^2 Re(conj(F) dL)."""
+    L, dL = _ev(E, w)
+    fr, fi = 1.0 + L.real, L.imag
+    nr, ni = 1.0 + c * fr, c * fi
+    f2 = fr * fr + fi * fi
+    n2 = nr * nr + ni * ni
+    slope = c * (nr * dL.real + ni * dL.imag) * f2 - n2 * (fr * dL.real + fi * dL.imag)
+    v = n2 / f2
+    return (math.inf if math.isnan(v) else v), slope
+
+
+@numba.njit(**_jit)
+def _peak(E, a, wq, b, c):
+    """Maximum of |1/(1+L) + c|^2 near the grid maximum ``wq`` (neighbours ``a < wq < b``):
+    the root of its slope by the Illinois method (regula falsi with halving) on the bracket
+    that the slope at ``wq`` points to, to a relative width of 1e-10; golden section on
+    [a, b] where the slopes do not bracket a maximum.  (max, argmax) of the points
+    evaluated."""
+    vq, sq = _disk_slope(E, wq, c)
+    vbest, xbest = vq, wq
+    if sq > 0:
+        lo, slo = wq, sq
+        hi = b
+        vhi, shi = _disk_slope(E, hi, c)
+        if vhi > vbest:
+            vbest, xbest = vhi, hi
+    elif sq < 0:
+        hi, shi = wq, sq
+        lo = a
+        vlo, slo = _disk_slope(E, lo, c)
+        if vlo > vbest:
+            vbest, xbest = vlo, lo
+    else:
+        return vbest, xbest
+    if not (slo > 0 and shi < 0 and hi > lo):
+        vg, xg = _golden(E, a, b, c)
+        return (vg * vg, xg) if vg * vg > vbest else (vbest, xbest)
+    side = 0
+    for _ in range(PEAK_ITERS):
+        x = hi - shi * (hi - lo) / (shi - slo)
+        if not (lo < x < hi):
+            x = 0.5 * (lo + hi)
+        vx, sx = _disk_slope(E, x, c)
+        if vx > vbest:
+            vbest, xbest = vx, x
+        if sx > 0:
+            lo, slo = x, sx
+            if side == 1:
+                shi *= 0.5
+            side = 1
+        elif sx < 0:
+            hi, shi = x, sx
+            if side == -1:
+                slo *= 0.5
+            side = -1
+        else:
+            break
+        if hi - lo <= 1e-10 * hi:
+            break
+    return vbest, xbest
+
+
 @numba.njit(**_jit)
 def _golden(E, a, b, c):
     """Golden-section maximisation of |1/(1+L) + c| on [a, b]; (max, argmax)."""
@@ -784,7 +851,11 @@ def _scan(pz, fstart, d, fmap, sch, tau, rows, start, grid, cdisk, keep, gc_w, g
                     continue
                 if v > best:
                     best, wbest = v, wq
-                if b > a:
+                if b > wq > a:
+                    vg, xg = _peak(E, a, wq, b, cdisk[ci])
+                    if vg > best:
+                        best, wbest = vg, xg
+                elif b > a:
                     vg, xg = _golden(E, a, b, cdisk[ci])
                     if vg * vg > best:
                         best, wbest = vg * vg, xg
