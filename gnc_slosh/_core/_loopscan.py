@@ -430,7 +430,7 @@ def _log(x):
 
 _FLOOR2 = MAG_FLOOR ** 2
 _CEIL2 = MAG_CEIL ** 2
-_COS_DPHASE = math.cos(MAX_DPHASE)
+_COS2_DPHASE = math.cos(MAX_DPHASE) ** 2
 _EXP_DLOGMAG = math.exp(2.0 * MAX_DLOGMAG)
 #: Sample record layout (float64[7]): w, ln w, Re L, Im L, |L|^2, Re(dL conj L),
 #: Im(dL conj L).  No transcendental per sample: the resolution tests compare angles by
@@ -502,7 +502,9 @@ def _psign(S, i):
 def _turns(ar, ai, br, bi):
     """True when the angle between a and b exceeds MAX_DPHASE (False when one is 0)."""
     dot = ar * br + ai * bi
-    return dot < _COS_DPHASE * math.sqrt(ar * ar + ai * ai) * math.sqrt(br * br + bi * bi)
+    if dot <= 0.0:
+        return dot < 0.0 or (ar * ar + ai * ai) * (br * br + bi * bi) > 0.0
+    return dot * dot < _COS2_DPHASE * ((ar * ar + ai * ai) * (br * br + bi * bi))
 
 
 @numba.njit(inline="always", **_jit)
@@ -534,17 +536,13 @@ def _needs_split(S, ia, ib):
     if not math.isfinite(hx):
         return False
     # hidden pairs need the slope to change sign inside: only then the values are computed
-    da, db = wa * S[ia, 5] / ma, wb * S[ib, 5] / mb
-    if da * db < 0.0 and _gsign(S, ia) == _gsign(S, ib):
-        if _hidden(_lnabs(S, ia), _lnabs(S, ib), da, db, hx):
+    if S[ia, 5] * S[ib, 5] < 0.0 and _gsign(S, ia) == _gsign(S, ib):
+        if _hidden(_lnabs(S, ia), _lnabs(S, ib), wa * S[ia, 5] / ma, wb * S[ib, 5] / mb, hx):
             return True
-    if not big:
-        return False
-    da, db = wa * S[ia, 6] / ma, wb * S[ib, 6] / mb
-    if da * db < 0.0:
+    if big and S[ia, 6] * S[ib, 6] < 0.0:
         ha = _argm(S, ia)
         rot = math.atan2(ar * bi - ai * br, ar * br + ai * bi)
-        return _hidden(ha, ha + rot, da, db, hx)
+        return _hidden(ha, ha + rot, wa * S[ia, 6] / ma, wb * S[ib, 6] / mb, hx)
     return False
 
 

@@ -17,11 +17,14 @@ import numpy as np
 __all__ = ["pole_zero_residues"]
 
 
-@numba.njit(parallel=True, cache=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _residues(lam, z, gain, res, gap):
+    # serial and without the GIL: called from the worker threads of freqresp.stacked (one
+    # chunk each); a parallel kernel launched from several threads at once would need a
+    # thread-safe numba threading layer, which not every installation has
     N, n = lam.shape
     m = z.shape[1]
-    for k in numba.prange(N):
+    for k in range(N):
         g = math.inf
         for i in range(n):
             p = lam[k, i]

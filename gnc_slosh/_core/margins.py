@@ -176,6 +176,12 @@ def factor_data(A, B, C, D) -> ModalData:
     N, n = A.shape[0], A.shape[-1]
     if n == 0 or N == 0:
         return modal_data(A, B, C, D)
+    if N > 1 and all(bool(np.all(M == M[:1])) for M in (A, B, C, D)):
+        # one system for the whole stack (e.g. a fixed filter section or actuator)
+        one = factor_data(A[:1], B[:1], C[:1], D[:1])
+        rep = np.zeros(N, np.int64)
+        return ModalData(A, B, C, D, one.poles[rep], one.left[rep], one.right[rep],
+                         one.modal_ok[rep], (N,), None if one.zeros is None else one.zeros[rep])
     lam, z, res, ok = stacked(_zpk_parts, A, B, C, D)
     md = ModalData(A, B, C, D, lam, res[:, None, :], np.ones((N, n, 1), complex),
                    np.ones(N, bool), (N,), z)
