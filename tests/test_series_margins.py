@@ -305,3 +305,38 @@ def test_unit_gain_asymptote_is_not_a_crossover():
     # a genuine crossover of the same family is kept: L = (s+2)/(2s+1), |L| = 1 at w = 1
     m = loop_margins(control.ss(control.tf([1.0, 2.0], [2.0, 1.0])))
     assert m.gain_crossover_omega == pytest.approx([1.0], rel=1e-12)
+
+
+def test_second_order_terms_reproduce_the_first_order_modal_sum():
+    # conjugate pairs (zeta = 1e-3), an odd number of real poles (one paired with the
+    # cancelled dummy pole), a pole at the origin; rows with different numbers of pairs
+    from gnc_slosh._core._loopscan import LoopData, _eval_flat, second_order_terms
+    rng = np.random.default_rng(5)
+    wn = np.array([3.0, 17.0])
+    pair = -1e-3 * wn + 1j * wn * np.sqrt(1 - 1e-6)
+    rows = [np.concatenate([pair, pair.conj(), [-0.5, -40.0, 0.0]]),
+            np.concatenate([[-2 + 5j, -2 - 5j], [-0.1, -3.0, -7.0, -1e3, 0.2]])]
+    P = np.array(rows)
+    R = rng.standard_normal(P.shape) + 1j * rng.standard_normal(P.shape)
+    for k in range(P.shape[0]):            # real systems: conjugate residues, real on real poles
+        for i in range(P.shape[1]):
+            if P[k, i].imag == 0:
+                R[k, i] = R[k, i].real
+            elif P[k, i].imag < 0:
+                j = np.flatnonzero(P[k] == P[k, i].conj())[0]
+                R[k, i] = R[k, j].conj()
+    Z = second_order_terms(P, R)
+    assert Z.shape == (2, 4, 4)            # 2 pairs + ceil(3/2) reals; 1 pair + ceil(5/2) reals
+    near = (wn[None, :] * (1 + 1e-3 * np.linspace(-3, 3, 41)[:, None])).ravel()
+    w = np.concatenate([np.geomspace(1e-3, 1e4, 400), near])
+    for k in range(2):
+        ref = np.sum(R[k][None, :] / (1j * w[:, None] - P[k][None, :]), axis=1)
+        dref = np.sum(-1j * R[k][None, :] / (1j * w[:, None] - P[k][None, :]) ** 2, axis=1)
+        ld = LoopData(np.ascontiguousarray(Z[k:k + 1]), np.array([0, Z.shape[-1]]),
+                      np.zeros((1, 1)), np.full((1, 1), -1), np.zeros((1, 1, 1), complex),
+                      np.zeros((1, 1), complex), np.zeros((1, 1), complex), np.zeros(1))
+        out, dout = np.empty(w.size, complex), np.empty(w.size, complex)
+        _eval_flat(ld.pz, ld.fstart, ld.d, ld.fmap, None, ld.tau, np.zeros(w.size, np.int64), w,
+                   out, dout)
+        np.testing.assert_allclose(out, ref, rtol=1e-11, atol=0)
+        np.testing.assert_allclose(dout, dref, rtol=1e-10, atol=0)

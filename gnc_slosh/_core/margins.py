@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from . import _grid, _loopscan
-from ._residues import pole_zero_residues
+from ._polezero import pole_zero_residues, zero_problem
 from .freqresp import ModalData, modal_data, siso_zeros, stacked
 from .interconnect import series_chain
 
@@ -121,26 +121,33 @@ def pole_classes(poles, at0=None):
     return at0.sum(-1), axis.sum(-1), rhp.sum(-1)
 
 
-def _zpk_parts(A, B, C, D):
-    """Poles, zeros, residues and the validity mask of a stack of SISO systems (one thread)."""
+def _zpk_candidates(B, C, D):
+    """Rows with feedthrough, rows of relative degree one, and ``|b||c|``."""
     b, c, d = B[:, :, 0], C[:, 0, :], D[:, 0, 0]
     scale = np.linalg.norm(c, axis=-1) * np.linalg.norm(b, axis=-1)
+    cb = np.einsum("ki,ki->k", c, b)
+    rd1 = (d == 0) & (np.abs(cb) >= ZPK_SCALE * scale) & (scale > 0)
+    return (d != 0) & (scale > 0), rd1, scale
+
+
+def _zpk_parts(A, B, C, D):
+    """Poles, zeros (NaN-padded), residues and the validity mask of a stack of SISO systems
+    with feedthrough or relative degree one (one thread)."""
+    N, n = A.shape[0], A.shape[-1]
+    b, c, d = B[:, :, 0], C[:, 0, :], D[:, 0, 0]
+    feed, rd1, scale = _zpk_candidates(B, C, D)
+    cb = np.einsum("ki,ki->k", c, b)
     with np.errstate(all="ignore"):
         lam = np.linalg.eigvals(A).astype(complex)
         rho = np.maximum(1.0, np.max(np.abs(lam), axis=-1))
-        cb = np.einsum("ki,ki->k", c, b)
-        feed = (np.abs(d) * rho >= ZPK_SCALE * scale) & (scale > 0)
-        rd1 = (d == 0) & (np.abs(cb) >= ZPK_SCALE * scale) & (scale > 0)
+        feed &= np.abs(d) * rho >= ZPK_SCALE * scale      # A - b c/d well scaled
         ok = (feed | rd1) & np.all(np.isfinite(lam), axis=-1)
-        # A - b c / d, or (I - b c/(cb)) A = A - b (cA)/(cb): rank-one updates
-        gain = np.where(feed, d, np.where(rd1, cb, 1.0))
-        row = np.where(feed[:, None], c, np.einsum("ki,kij->kj", c, A))
-        row = np.where((feed | rd1)[:, None], row / gain[:, None], 0.0)
-        z = np.linalg.eigvals(A - b[:, :, None] * row[:, None, :]).astype(complex)
-        # relative degree one: c is a left null vector of (I - bc/cb)A; drop that eigenvalue
-        k = np.flatnonzero(rd1)
-        z[k, np.argmin(np.abs(z[k]), axis=-1)] = np.nan
-        res, gap = pole_zero_residues(lam, z, gain)
+        M = zero_problem(A, b, c, d, cb, feed)
+        z = np.full((N, n), np.nan + 0j)
+        for rows, m in ((np.flatnonzero(feed), n), (np.flatnonzero(rd1 & ~feed), n - 1)):
+            if rows.size and m:
+                z[rows, :m] = np.linalg.eigvals(M[rows, n - m:, n - m:])
+        res, gap = pole_zero_residues(lam, z, np.where(feed, d, cb))
         ok &= (gap >= ZPK_GAP * rho) & np.all(np.isfinite(res), axis=-1)
     return lam, z, res, ok
 
@@ -182,6 +189,11 @@ def factor_data(A, B, C, D) -> ModalData:
         rep = np.zeros(N, np.int64)
         return ModalData(A, B, C, D, one.poles[rep], one.left[rep], one.right[rep],
                          one.modal_ok[rep], (N,), None if one.zeros is None else one.zeros[rep])
+    feed, rd1, _ = _zpk_candidates(B, C, D)
+    if not np.any(feed | rd1):                 # relative degree two or more throughout
+        md = modal_data(A, B, C, D)
+        md.zeros = grid_zeros(md)
+        return md
     lam, z, res, ok = stacked(_zpk_parts, A, B, C, D)
     md = ModalData(A, B, C, D, lam, res[:, None, :], np.ones((N, n, 1), complex),
                    np.ones(N, bool), (N,), z)
@@ -397,9 +409,10 @@ def loop_margin_kernel(factors, tau, *, omega_user=None, skew=0.0, eig_check=Fal
     * Disk margin (Seiler, Packard & Gahinet, "An introduction to disk margins", IEEE
       Control Systems Magazine 40(5), 2020, Eq. 9):
       :math:`\alpha_{max} = 1/\|S + (\sigma-1)/2\|_\infty`, :math:`S = 1/(1+L)`; the
-      supremum by golden-section search around each of the four highest local maxima of the
-      refined grid (one maximum alone can pick the wrong peak when a narrow slosh peak lies
-      between samples) and the high-frequency limit.
+      supremum from each of the four highest local maxima of the refined grid (one maximum
+      alone can pick the wrong peak when a narrow slosh peak lies between samples), each
+      refined by root-finding on the exact slope of :math:`|S + c|^2` (Illinois method,
+      golden section where the slopes do not bracket it), and the high-frequency limit.
     * Nyquist (argument principle on the contour indented to the right of the
       :math:`m` poles at the origin that the loop contains, :math:`m` read from the
       low-frequency slope of :math:`|L|`): closed-loop poles in the right half plane
@@ -497,7 +510,7 @@ def loop_margin_kernel(factors, tau, *, omega_user=None, skew=0.0, eig_check=Fal
     with np.errstate(divide="ignore"):
         dmi = np.where(gw > 0, lag / gw, np.inf)
     dm = _segment_reduce(np.minimum, gi, dmi, N, np.inf)
-    # disk margins: grid/golden-section peaks, then the high-frequency limit 1/(1 + D)
+    # disk margins: refined grid peaks, then the high-frequency limit 1/(1 + D)
     sups, wsup = sc["disk"], sc["disk_w"]
     # with a delay, L -> D e^{-j w tau} sweeps the circle |L| = |D|: 1/(1 + D e^{j t}) is the
     # circle of centre 1/(1 - D^2) and radius |D|/|1 - D^2| (D real, |D| != 1)

@@ -1,0 +1,145 @@
+r"""Compiled pole-zero helpers for stacks of SISO systems (numba): the zero eigenproblem and
+the pole-zero residues.
+
+Zeros (Isidori, *Nonlinear Control Systems*, 1995, Sec. 4.3): with feedthrough
+:math:`d \ne 0` they are the eigenvalues of :math:`A - b d^{-1} c`; with relative degree one
+(:math:`d = 0`, :math:`cb \ne 0`) the eigenvalues of :math:`(I - b c/(cb))A` other than the
+one at the origin whose left eigenvector is :math:`c`.  That one is deflated exactly: with
+the Householder reflector :math:`H` mapping :math:`c^T` to a multiple of :math:`e_1`, the
+first row of :math:`H(I - bc/(cb))AH` vanishes, and the trailing :math:`(n-1) \times (n-1)`
+block carries the :math:`n - 1` zeros (an orthogonal similarity: backward stable).
+
+For :math:`G(s) = k\prod_j (s - z_j)/\prod_i (s - p_i)` with simple poles, the residue at
+:math:`p_i` is :math:`r_i = k\prod_j (p_i - z_j)/\prod_{l \ne i}(p_i - p_l)` (partial
+fractions; e.g. Kailath, *Linear Systems*, 1980, Sec. 6.2).  The products are accumulated
+as ratios, one zero over one pole at a time, so that they neither overflow nor underflow
+for spectra of very different magnitudes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = ["zero_problem", "pole_zero_residues"]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _residues(lam, z, gain, res, gap):
+    # serial and without the GIL: called from the worker threads of freqresp.stacked (one
+    # chunk each); a parallel kernel launched from several threads at once would need a
+    # thread-safe numba threading layer, which not every installation has
+    N, n = lam.shape
+    m = z.shape[1]
+    for k in range(N):
+        g = math.inf
+        for i in range(n):
+            p = lam[k, i]
+            acc = gain[k] + 0j
+            jz = 0
+            for l in range(n):
+                if l == i:
+                    continue
+                dp = p - lam[k, l]
+                g = min(g, abs(dp))
+                # the next finite zero goes with this pole
+                while jz < m and not (math.isfinite(z[k, jz].real)
+                                      and math.isfinite(z[k, jz].imag)):
+                    jz += 1
+                if dp == 0:                 # repeated pole: no simple residue
+                    acc = complex(math.nan, math.nan)
+                    if jz < m:
+                        jz += 1
+                elif jz < m:
+                    acc *= (p - z[k, jz]) / dp
+                    jz += 1
+                else:
+                    acc /= dp
+            while jz < m:
+                if math.isfinite(z[k, jz].real) and math.isfinite(z[k, jz].imag):
+                    acc *= p - z[k, jz]
+                jz += 1
+            res[k, i] = acc
+        gap[k] = g
+
+
+def pole_zero_residues(lam, z, gain):
+    """Residues (N, n) and the smallest pole separation (N,) of each system.
+
+    Parameters
+    ----------
+    lam : ndarray, shape (N, n), complex
+        Poles.
+    z : ndarray, shape (N, m), complex
+        Zeros, NaN where absent.
+    gain : ndarray, shape (N,)
+        High-frequency gain :math:`k`.
+    """
+    lam = np.ascontiguousarray(lam, complex)
+    z = np.ascontiguousarray(z, complex)
+    gain = np.ascontiguousarray(gain, float)
+    res = np.empty(lam.shape, complex)
+    gap = np.empty(lam.shape[0])
+    _residues(lam, z, gain, res, gap)
+    return res, gap
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _zero_problem(A, b, c, d, cb, feed, out):
+    N, n = b.shape
+    row = np.empty(n)
+    v = np.empty(n)
+    for k in range(N):
+        if feed[k]:
+            for i in range(n):
+                for j in range(n):
+                    out[k, i, j] = A[k, i, j] - b[k, i] * c[k, j] / d[k]
+            continue
+        # M = A - b (cA)/(cb)
+        for j in range(n):
+            acc = 0.0
+            for i in range(n):
+                acc += c[k, i] * A[k, i, j]
+            row[j] = acc / cb[k]
+        # Householder v = c + sign(c_0)|c| e_1, H = I - 2 v v^T/(v^T v)
+        nc = 0.0
+        for i in range(n):
+            nc += c[k, i] * c[k, i]
+        nc = math.sqrt(nc)
+        for i in range(n):
+            v[i] = c[k, i]
+        v[0] += nc if c[k, 0] >= 0 else -nc
+        vv = 0.0
+        for i in range(n):
+            vv += v[i] * v[i]
+        M = out[k]
+        for i in range(n):
+            for j in range(n):
+                M[i, j] = A[k, i, j] - b[k, i] * row[j]
+        # M <- H M H (two rank-one updates)
+        for j in range(n):
+            acc = 0.0
+            for i in range(n):
+                acc += v[i] * M[i, j]
+            f = 2.0 * acc / vv
+            for i in range(n):
+                M[i, j] -= f * v[i]
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += M[i, j] * v[j]
+            f = 2.0 * acc / vv
+            for j in range(n):
+                M[i, j] -= f * v[j]
+
+
+def zero_problem(A, b, c, d, cb, feed):
+    """Matrices whose eigenvalues are the zeros (see the module notes), shape (N, n, n); for a
+    relative-degree-one row the zeros are those of the trailing (n - 1) x (n - 1) block."""
+    out = np.empty(A.shape)
+    _zero_problem(np.ascontiguousarray(A, float), np.ascontiguousarray(b, float),
+                  np.ascontiguousarray(c, float), np.ascontiguousarray(d, float),
+                  np.ascontiguousarray(cb, float), np.ascontiguousarray(feed, bool), out)
+    return out
