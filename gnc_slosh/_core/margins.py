@@ -25,7 +25,10 @@ from .interconnect import series_chain
 __all__ = ["factor_data", "pole_classes", "grid_zeros", "initial_grid", "extend_grid", "loop_margin_kernel"]
 
 _U = np.array([-20.0, -5, -2, -1, -0.5, 0.5, 1, 2, 5, 20])
-_BASE_POINTS = 70
+#: Log-spaced points of the automatic base band (the refinement resolves it; 70 and 40 gave
+#: the same crossings on the 10,000 benchmark loops and on 150 random dipole loops checked
+#: against a 4e5-point brute force).
+_BASE_POINTS = 40
 #: Poles with |lambda| below ORIGIN_TOL * max(1, spectral radius) count as integrators.  A
 #: defective cluster at s = 0 (rigid attitude and drift double integrators) is spread by
 #: rounding to about eps^(1/m) times the scale of its own block (1.5e-8 for m = 2).  1e-7 keeps
@@ -393,7 +396,7 @@ def loop_margin_kernel(factors, tau, *, omega_user=None, skew=0.0, eig_check=Fal
     Notes
     -----
     * Grid: log band from the pole magnitudes (:math:`10^{-3}\omega_{min}` to
-      :math:`10^{2}\omega_{max}`, 70 points), extended by decades where a crossover may lie
+      :math:`10^{2}\omega_{max}`, 40 points), extended by decades where a crossover may lie
       outside it, plus clusters :math:`\omega_d(1 + \zeta u)` at lightly damped poles and
       transmission zeros of every factor; then refined by the compiled scan (bisection while
       the phase of :math:`L` or :math:`1+L` turns by more than 0.6 rad, :math:`\ln|L|`
