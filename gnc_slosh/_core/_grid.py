@@ -69,7 +69,7 @@ def _cluster(p, U, lo, hi, out, n, write):
     return n
 
 
-@numba.njit(inline="always", **_jit)
+@numba.njit(**_jit)
 def _fill(poles, at0, zeros, ubase, npts, U, k, out, write):
     lo, hi, integ = _band(poles, at0, ubase, npts, k)
     n = 0

@@ -130,42 +130,56 @@ def second_order_terms(poles, res):
     rounding asymmetry.  Conditioning at :math:`s = j\omega` is that of the factored form:
     :math:`c_0 - \omega^2` cancels only where :math:`|c_1\omega|` carries the value.
     """
-    P = np.asarray(poles, complex)
-    R = np.asarray(res, complex)
+    P = np.ascontiguousarray(poles, complex)
+    R = np.ascontiguousarray(res, complex)
     N, n = P.shape
-    if n == 0:
+    if n == 0 or N == 0:
         return np.zeros((N, 4, 0))
-    key = np.where(P.imag > 0, 0, np.where(P.imag == 0, 1, 2))
-    order = np.argsort(key, axis=1, kind="stable")
-    P = np.take_along_axis(P, order, axis=1)
-    R = np.take_along_axis(R, order, axis=1)
-    nu = (key == 0).sum(axis=1)
-    nr = (key == 1).sum(axis=1)
-    nt = int(np.max(nu + (nr + 1) // 2))
-    j = np.arange(nt)[None, :]
-    pair = j < nu[:, None]
-    # real-pole terms: sorted positions nu + 2 (j - nu) and the next one
-    i1 = np.clip(nu[:, None] + 2 * (j - nu[:, None]), 0, n - 1)
-    i2 = np.clip(i1 + 1, 0, n - 1)
-    real_ok = ~pair & (2 * (j - nu[:, None]) < nr[:, None])
-    second = ~pair & (2 * (j - nu[:, None]) + 1 < nr[:, None])
-    ip = np.where(pair, np.clip(j, 0, n - 1), i1)
-    lam = np.take_along_axis(P, ip, axis=1)
-    r = np.take_along_axis(R, ip, axis=1)
-    p = lam.real
-    q = np.where(second, np.take_along_axis(P, i2, axis=1).real, -np.maximum(1.0, np.abs(p)))
-    u = np.where(second, np.take_along_axis(R, i2, axis=1).real, 0.0)
-    out = np.empty((N, 4, nt))
-    out[:, 0] = np.where(pair, -2.0 * (r * lam.conj()).real, -(r.real * q + u * p))
-    out[:, 1] = np.where(pair, 2.0 * r.real, r.real + u)
-    out[:, 2] = np.where(pair, np.abs(lam) ** 2, p * q)
-    out[:, 3] = np.where(pair, -2.0 * lam.real, -(p + q))
-    pad = ~pair & ~real_ok
-    out[:, 0] = np.where(pad, 0.0, out[:, 0])
-    out[:, 1] = np.where(pad, 0.0, out[:, 1])
-    out[:, 2] = np.where(pad, 1.0, out[:, 2])
-    out[:, 3] = np.where(pad, 1.0, out[:, 3])
+    nu = (P.imag > 0).sum(axis=1)
+    nr = (P.imag == 0).sum(axis=1)
+    out = np.empty((N, 4, int(np.max(nu + (nr + 1) // 2))))
+    _terms(P, R, out)
     return out
+
+
+@numba.njit(inline="always", cache=True, error_model="numpy")
+def _put(out, k, j, n0, n1, c0, c1):
+    out[k, 0, j], out[k, 1, j], out[k, 2, j], out[k, 3, j] = n0, n1, c0, c1
+
+
+@numba.njit(parallel=True, cache=True, error_model="numpy")
+def _terms(P, R, out):
+    """Fill :func:`second_order_terms` (pairs, then real poles two by two, in order)."""
+    N, n = P.shape
+    nt = out.shape[2]
+    for k in numba.prange(N):
+        j = 0
+        for i in range(n):
+            lam = P[k, i]
+            if lam.imag > 0:
+                r = R[k, i]
+                _put(out, k, j, -2.0 * (r * lam.conjugate()).real, 2.0 * r.real,
+                     abs(lam) ** 2, -2.0 * lam.real)
+                j += 1
+        have = False
+        p, r = 0.0, 0.0
+        for i in range(n):
+            if P[k, i].imag == 0:
+                if not have:
+                    p, r = P[k, i].real, R[k, i].real
+                    have = True
+                else:
+                    q, u = P[k, i].real, R[k, i].real
+                    _put(out, k, j, -(r * q + u * p), r + u, p * q, -(p + q))
+                    j += 1
+                    have = False
+        if have:
+            q = -max(1.0, abs(p))
+            _put(out, k, j, -(r * q), r, p * q, -(p + q))
+            j += 1
+        while j < nt:
+            _put(out, k, j, 0.0, 0.0, 1.0, 1.0)
+            j += 1
 
 
 def loop_data(factors, tau) -> LoopData:
@@ -352,6 +366,13 @@ def _ev(E, w):
     """L(jw), dL/dw of one loop, ``E = (Z, fstart, d, fmap, sch, workspace, tau)`` its slice
     of :class:`LoopData` (:func:`_slice`)."""
     return _evaluate(E[0], E[1], E[2], E[3], E[4], E[5], E[6], w)
+
+
+@numba.njit(**_jit)
+def _ev_cold(E, w):
+    """:func:`_ev` compiled once (not inlined) for the seldom-called refinements: every
+    inlined copy of the evaluator lengthens numba's first compile."""
+    return _ev(E, w)
 
 
 @numba.njit(inline="always", **_jit)
@@ -605,7 +626,7 @@ def _disk_slope(E, w, c):
     """|1/(1+L) + c|^2 at ``w`` and a positive multiple of its omega-derivative:
     with F = 1 + L, N = 1 + cF, v = |N|^2/|F|^2 and dv/dw |F|^4 / 2 =
     c Re(conj(N) dL)|F|^2 - |N|^2 Re(conj(F) dL)."""
-    L, dL = _ev(E, w)
+    L, dL = _ev_cold(E, w)
     fr, fi = 1.0 + L.real, L.imag
     nr, ni = 1.0 + c * fr, c * fi
     f2 = fr * fr + fi * fi
@@ -672,19 +693,19 @@ def _golden(E, a, b, c):
     gr = 0.5 * (math.sqrt(5.0) - 1)
     x1 = b - gr * (b - a)
     x2 = a + gr * (b - a)
-    f1 = _disk_value(_ev(E, x1)[0], c)
-    f2 = _disk_value(_ev(E, x2)[0], c)
+    f1 = _disk_value(_ev_cold(E, x1)[0], c)
+    f2 = _disk_value(_ev_cold(E, x2)[0], c)
     for _ in range(GOLDEN_ITERS):
         if f1 > f2:
             b = x2
             x2, f2 = x1, f1
             x1 = b - gr * (b - a)
-            f1 = _disk_value(_ev(E, x1)[0], c)
+            f1 = _disk_value(_ev_cold(E, x1)[0], c)
         else:
             a = x1
             x1, f1 = x2, f2
             x2 = a + gr * (b - a)
-            f2 = _disk_value(_ev(E, x2)[0], c)
+            f2 = _disk_value(_ev_cold(E, x2)[0], c)
     return (f1, x1) if f1 > f2 else (f2, x2)
 
 
@@ -727,7 +748,7 @@ def _crossing(E, S, ia, ib, kind, ws, Ls, k, n):
         return n
     if n < maxc:
         ws[k, n] = x
-        Ls[k, n] = _ev(E, x)[0]
+        Ls[k, n] = _ev_cold(E, x)[0]
     return n + 1
 
 
@@ -749,116 +770,126 @@ def _fwrap(S, ia, ib):
 @numba.njit(parallel=True, **_jit)
 def _scan(pz, fstart, d, fmap, sch, tau, rows, start, grid, cdisk, keep, gc_w, gc_L, gc_n,
           pc_w, pc_L, pc_n, wind, ends, disk, disk_w, n_samp, n_unres, resp_w, resp_L):
+    # the loop body is a separate (serial) function: numba's parallel-loop passes on the body
+    # with everything inlined made the first compile 70 s instead of 19 s
+    for kk in numba.prange(rows.size):
+        _scan_loop(pz, fstart, d, fmap, sch, tau, rows[kk], start, grid, cdisk, keep, gc_w,
+                   gc_L, gc_n, pc_w, pc_L, pc_n, wind, ends, disk, disk_w, n_samp, n_unres,
+                   resp_w, resp_L)
+    return 0
+
+
+@numba.njit(**_jit)
+def _scan_loop(pz, fstart, d, fmap, sch, tau, k, start, grid, cdisk, keep, gc_w, gc_L, gc_n,
+               pc_w, pc_L, pc_n, wind, ends, disk, disk_w, n_samp, n_unres, resp_w, resp_L):
+    """Scan of loop ``k`` (see :func:`scan`)."""
     nc = cdisk.size
     nm = 1 if sch is None else sch[0].shape[1]
-    for kk in numba.prange(rows.size):
-        k = rows[kk]
-        E = _slice(pz, fstart, d, fmap, sch, tau, k, np.empty((2, nm), np.complex128))
-        i0, i1 = start[k], start[k + 1]
-        ng = i1 - i0
-        if ng == 0:
-            continue
-        rec = np.empty((ng, _REC))
-        for j in range(ng):
-            _record(E, grid[i0 + j], _log(grid[i0 + j]), rec, j)
-        # depth-first bisection stack: entry t = records 2t (left end), 2t + 1 (right end)
-        st = np.empty((2 * _STACK, _REC))
-        dep = np.empty(_STACK, np.int64)
-        budget = MAX_SAMPLES
-        unres = 0
-        ngc, npc = 0, 0
-        W = 0.0
-        # disk peaks: the PEAKS highest local maxima of |1/(1+L) + c|^2 on the grid, as
-        # (value, sample, left neighbour, right neighbour); the last two samples' values
-        pk = np.full((nc, PEAKS, 4), -math.inf)
-        vprev = np.empty((nc, 2))
-        wprev = np.empty(2)
-        L0 = complex(rec[0, 2], rec[0, 3])
-        W = -math.atan2(rec[0, 3], 1.0 + rec[0, 2])     # -arg(1 + L) at the first sample
-        for ci in range(nc):
-            v0 = _disk_value2(L0, cdisk[ci])
-            vprev[ci, 0], vprev[ci, 1] = -math.inf, v0
-        wprev[0], wprev[1] = rec[0, 0], rec[0, 0]
-        if keep:
-            resp_w[k, 0], resp_L[k, 0] = rec[0, 0], L0
-        ns = 1
-        ends[k, 0], ends[k, 1], ends[k, 2] = L0, L0, L0
-        ends[k, 3], ends[k, 4] = rec[0, 0], rec[0, 0]
-        for j in range(1, ng):
-            _copy(rec, j - 1, st, 0)
-            _copy(rec, j, st, 1)
-            dep[0] = 0
-            top = 1
-            while top > 0:
-                top -= 1
-                ia, ib = 2 * top, 2 * top + 1
-                dp = dep[top]
-                need = _needs_split(st, ia, ib)
-                if need and (dp >= MAX_DEPTH or budget <= 0):
-                    unres += 1              # accepted although not resolved
-                    need = False
-                if need:
-                    a, b = st[ia, 0], st[ib, 0]
-                    if a > 0:       # geometric midpoint; ln m = (ln a + ln b) / 2
-                        m = math.sqrt(a * b)
-                        lm = 0.5 * (st[ia, 1] + st[ib, 1])
-                    else:
-                        m = 0.5 * b
-                        lm = _log(m)
-                    budget -= 1
-                    # [a, m] goes on top of [m, b] so that samples come out in ascending order
-                    _copy(st, ia, st, ia + 2)
-                    _record(E, m, lm, st, ib + 2)
-                    _copy(st, ib + 2, st, ia)
-                    dep[top] = dp + 1
-                    dep[top + 1] = dp + 1
-                    top += 2
-                    continue
-                # accepted interval: winding of 1 + L, crossings, disk peaks, samples
-                W += _fwrap(st, ia, ib)
-                if _gsign(st, ia) != _gsign(st, ib):
-                    ngc = _crossing(E, st, ia, ib, 0, gc_w, gc_L, k, ngc)
-                if _psign(st, ia) != _psign(st, ib):
-                    npc = _crossing(E, st, ia, ib, 1, pc_w, pc_L, k, npc)
-                b = st[ib, 0]
-                Lb = complex(st[ib, 2], st[ib, 3])
-                for ci in range(nc):
-                    v = _disk_value2(Lb, cdisk[ci])
-                    if vprev[ci, 1] >= vprev[ci, 0] and vprev[ci, 1] >= v:
-                        _keep_peak(pk[ci], vprev[ci, 1], wprev[1], wprev[0], b)
-                    vprev[ci, 0], vprev[ci, 1] = vprev[ci, 1], v
-                wprev[0], wprev[1] = wprev[1], b
-                if keep and ns < resp_w.shape[1]:
-                    resp_w[k, ns], resp_L[k, ns] = b, Lb
-                if ns == 1:
-                    ends[k, 1] = Lb
-                    ends[k, 4] = b
-                ns += 1
-                ends[k, 2] = Lb
-        gc_n[k], pc_n[k], n_samp[k], n_unres[k] = ngc, npc, ns, unres
-        # summed principal increments = arg(1+L) at the last sample - at the first + the
-        # 2 pi corrections where 1 + L crossed the negative real axis
-        wind[k] = W + math.atan2(ends[k, 2].imag, 1.0 + ends[k, 2].real)
-        for ci in range(nc):
-            if vprev[ci, 1] >= vprev[ci, 0]:            # rising to the last sample
-                _keep_peak(pk[ci], vprev[ci, 1], wprev[1], wprev[0], wprev[1])
-            best, wbest = -math.inf, wprev[1]
-            for q in range(PEAKS):
-                v, wq, a, b = pk[ci, q, 0], pk[ci, q, 1], pk[ci, q, 2], pk[ci, q, 3]
-                if v == -math.inf:
-                    continue
-                if v > best:
-                    best, wbest = v, wq
-                if b > wq > a:
-                    vg, xg = _peak(E, a, wq, b, cdisk[ci])
-                    if vg > best:
-                        best, wbest = vg, xg
-                elif b > a:
-                    vg, xg = _golden(E, a, b, cdisk[ci])
-                    if vg * vg > best:
-                        best, wbest = vg * vg, xg
-            disk[k, ci], disk_w[k, ci] = math.sqrt(best), wbest
-    return 0
+    E = _slice(pz, fstart, d, fmap, sch, tau, k, np.empty((2, nm), np.complex128))
+    i0, i1 = start[k], start[k + 1]
+    ng = i1 - i0
+    if ng == 0:
+        return
+    rec = np.empty((ng, _REC))
+    for j in range(ng):
+        _record(E, grid[i0 + j], _log(grid[i0 + j]), rec, j)
+    # depth-first bisection stack: entry t = records 2t (left end), 2t + 1 (right end)
+    st = np.empty((2 * _STACK, _REC))
+    dep = np.empty(_STACK, np.int64)
+    budget = MAX_SAMPLES
+    unres = 0
+    ngc, npc = 0, 0
+    W = 0.0
+    # disk peaks: the PEAKS highest local maxima of |1/(1+L) + c|^2 on the grid, as
+    # (value, sample, left neighbour, right neighbour); the last two samples' values
+    pk = np.full((nc, PEAKS, 4), -math.inf)
+    vprev = np.empty((nc, 2))
+    wprev = np.empty(2)
+    L0 = complex(rec[0, 2], rec[0, 3])
+    W = -math.atan2(rec[0, 3], 1.0 + rec[0, 2])     # -arg(1 + L) at the first sample
+    for ci in range(nc):
+        v0 = _disk_value2(L0, cdisk[ci])
+        vprev[ci, 0], vprev[ci, 1] = -math.inf, v0
+    wprev[0], wprev[1] = rec[0, 0], rec[0, 0]
+    if keep:
+        resp_w[k, 0], resp_L[k, 0] = rec[0, 0], L0
+    ns = 1
+    ends[k, 0], ends[k, 1], ends[k, 2] = L0, L0, L0
+    ends[k, 3], ends[k, 4] = rec[0, 0], rec[0, 0]
+    for j in range(1, ng):
+        _copy(rec, j - 1, st, 0)
+        _copy(rec, j, st, 1)
+        dep[0] = 0
+        top = 1
+        while top > 0:
+            top -= 1
+            ia, ib = 2 * top, 2 * top + 1
+            dp = dep[top]
+            need = _needs_split(st, ia, ib)
+            if need and (dp >= MAX_DEPTH or budget <= 0):
+                unres += 1              # accepted although not resolved
+                need = False
+            if need:
+                a, b = st[ia, 0], st[ib, 0]
+                if a > 0:       # geometric midpoint; ln m = (ln a + ln b) / 2
+                    m = math.sqrt(a * b)
+                    lm = 0.5 * (st[ia, 1] + st[ib, 1])
+                else:
+                    m = 0.5 * b
+                    lm = _log(m)
+                budget -= 1
+                # [a, m] goes on top of [m, b] so that samples come out in ascending order
+                _copy(st, ia, st, ia + 2)
+                _record(E, m, lm, st, ib + 2)
+                _copy(st, ib + 2, st, ia)
+                dep[top] = dp + 1
+                dep[top + 1] = dp + 1
+                top += 2
+                continue
+            # accepted interval: winding of 1 + L, crossings, disk peaks, samples
+            W += _fwrap(st, ia, ib)
+            if _gsign(st, ia) != _gsign(st, ib):
+                ngc = _crossing(E, st, ia, ib, 0, gc_w, gc_L, k, ngc)
+            if _psign(st, ia) != _psign(st, ib):
+                npc = _crossing(E, st, ia, ib, 1, pc_w, pc_L, k, npc)
+            b = st[ib, 0]
+            Lb = complex(st[ib, 2], st[ib, 3])
+            for ci in range(nc):
+                v = _disk_value2(Lb, cdisk[ci])
+                if vprev[ci, 1] >= vprev[ci, 0] and vprev[ci, 1] >= v:
+                    _keep_peak(pk[ci], vprev[ci, 1], wprev[1], wprev[0], b)
+                vprev[ci, 0], vprev[ci, 1] = vprev[ci, 1], v
+            wprev[0], wprev[1] = wprev[1], b
+            if keep and ns < resp_w.shape[1]:
+                resp_w[k, ns], resp_L[k, ns] = b, Lb
+            if ns == 1:
+                ends[k, 1] = Lb
+                ends[k, 4] = b
+            ns += 1
+            ends[k, 2] = Lb
+    gc_n[k], pc_n[k], n_samp[k], n_unres[k] = ngc, npc, ns, unres
+    # summed principal increments = arg(1+L) at the last sample - at the first + the
+    # 2 pi corrections where 1 + L crossed the negative real axis
+    wind[k] = W + math.atan2(ends[k, 2].imag, 1.0 + ends[k, 2].real)
+    for ci in range(nc):
+        if vprev[ci, 1] >= vprev[ci, 0]:            # rising to the last sample
+            _keep_peak(pk[ci], vprev[ci, 1], wprev[1], wprev[0], wprev[1])
+        best, wbest = -math.inf, wprev[1]
+        for q in range(PEAKS):
+            v, wq, a, b = pk[ci, q, 0], pk[ci, q, 1], pk[ci, q, 2], pk[ci, q, 3]
+            if v == -math.inf:
+                continue
+            if v > best:
+                best, wbest = v, wq
+            if b > wq > a:
+                vg, xg = _peak(E, a, wq, b, cdisk[ci])
+                if vg > best:
+                    best, wbest = vg, xg
+            elif b > a:
+                vg, xg = _golden(E, a, b, cdisk[ci])
+                if vg * vg > best:
+                    best, wbest = vg * vg, xg
+        disk[k, ci], disk_w[k, ci] = math.sqrt(best), wbest
 
 
 KEEP_CHUNK = 256

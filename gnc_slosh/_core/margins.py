@@ -73,7 +73,15 @@ def origin_mask(poles):
     mask = mag <= ORIGIN_TOL * rho
     if n < 3:
         return mask
-    order = np.argsort(np.where(np.isfinite(mag), mag, np.inf), axis=-1)
+    # clusters need at least three eigenvalues inside the widest window (m = 3)
+    fmag = np.where(np.isfinite(mag), mag, np.inf)
+    cand = np.flatnonzero(np.partition(fmag, 2, axis=-1)[:, 2] <= 1e-13 ** (1.0 / 3) * rho[:, 0])
+    if cand.size == 0:
+        return mask
+    if cand.size < N:
+        mask[cand] = origin_mask(poles[cand])
+        return mask
+    order = np.argsort(fmag, axis=-1)
     srt = np.take_along_axis(poles, order, axis=-1)
     smag = np.abs(srt)
     best = np.zeros(N, int)
