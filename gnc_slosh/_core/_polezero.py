@@ -11,9 +11,9 @@ block carries the :math:`n - 1` zeros (an orthogonal similarity: backward stable
 
 For :math:`G(s) = k\prod_j (s - z_j)/\prod_i (s - p_i)` with simple poles, the residue at
 :math:`p_i` is :math:`r_i = k\prod_j (p_i - z_j)/\prod_{l \ne i}(p_i - p_l)` (partial
-fractions; e.g. Kailath, *Linear Systems*, 1980, Sec. 6.2).  The products are accumulated
-as ratios, one zero over one pole at a time, so that they neither overflow nor underflow
-for spectra of very different magnitudes.
+fractions; e.g. Kailath, *Linear Systems*, 1980, Sec. 6.2).  Numerator and denominator
+products are kept in range by powers of :math:`10^{100}` (no overflow or underflow for
+spectra of very different magnitudes) and divided once.
 """
 
 from __future__ import annotations
@@ -26,6 +26,17 @@ import numpy as np
 __all__ = ["zero_problem", "pole_zero_residues"]
 
 
+@numba.njit(inline="always", cache=True, error_model="numpy")
+def _rescale(x, e):
+    """Keep a running product in range: x 10^(100 e)."""
+    a = abs(x.real) + abs(x.imag)
+    if a > 1e100:
+        return x * 1e-100, e + 1
+    if 0 < a < 1e-100:
+        return x * 1e100, e - 1
+    return x, e
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _residues(lam, z, gain, res, gap):
     # serial and without the GIL: called from the worker threads of freqresp.stacked (one
@@ -33,36 +44,34 @@ def _residues(lam, z, gain, res, gap):
     # thread-safe numba threading layer, which not every installation has
     N, n = lam.shape
     m = z.shape[1]
+    zb = np.empty(max(m, 1), np.complex128)
     for k in range(N):
-        g = math.inf
+        nz = 0
+        for j in range(m):
+            if math.isfinite(z[k, j].real) and math.isfinite(z[k, j].imag):
+                zb[nz] = z[k, j]
+                nz += 1
+        g2 = math.inf
         for i in range(n):
             p = lam[k, i]
-            acc = gain[k] + 0j
-            jz = 0
+            num, en = gain[k] + 0j, 0
+            den, ed = 1.0 + 0j, 0
+            repeated = False
             for l in range(n):
                 if l == i:
                     continue
                 dp = p - lam[k, l]
-                g = min(g, abs(dp))
-                # the next finite zero goes with this pole
-                while jz < m and not (math.isfinite(z[k, jz].real)
-                                      and math.isfinite(z[k, jz].imag)):
-                    jz += 1
-                if dp == 0:                 # repeated pole: no simple residue
-                    acc = complex(math.nan, math.nan)
-                    if jz < m:
-                        jz += 1
-                elif jz < m:
-                    acc *= (p - z[k, jz]) / dp
-                    jz += 1
-                else:
-                    acc /= dp
-            while jz < m:
-                if math.isfinite(z[k, jz].real) and math.isfinite(z[k, jz].imag):
-                    acc *= p - z[k, jz]
-                jz += 1
-            res[k, i] = acc
-        gap[k] = g
+                d2 = dp.real * dp.real + dp.imag * dp.imag
+                g2 = min(g2, d2)
+                repeated |= d2 == 0
+                den, ed = _rescale(den * dp, ed)
+            for j in range(nz):
+                num, en = _rescale(num * (p - zb[j]), en)
+            if repeated:                    # no simple residue
+                res[k, i] = complex(math.nan, math.nan)
+            else:
+                res[k, i] = num / den * 10.0 ** (100 * (en - ed))
+        gap[k] = math.sqrt(g2)
 
 
 def pole_zero_residues(lam, z, gain):
