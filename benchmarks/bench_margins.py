@@ -650,9 +650,11 @@ def main(output_dir=None, n=10_000, check=25, local_points=2001):
         pc_out.append(control.stability_margins(sys, returnall=True))
     t_pc = time.perf_counter() - t
 
-    # LAPACK floor of the series path: the plant eigen-decomposition alone (one thread)
+    # LAPACK floor of the series path: its two plant eigenvalue problems (poles, n x n; zeros,
+    # (n - 1) x (n - 1)), timed here as two n x n eigenvalue calls on one thread
     t = time.perf_counter()
-    np.linalg.eig(F[0][0])
+    np.linalg.eigvals(F[0][0])
+    np.linalg.eigvals(F[0][0])
     t_eig = time.perf_counter() - t
 
     disagree = [s for s in crossover_sets(res, pc_out, n)
@@ -665,8 +667,9 @@ def main(output_dir=None, n=10_000, check=25, local_points=2001):
               f"{t_pc / v:.1f}" for k, v in timings.items()]
     lines += [f"ratio python-control / gnc_slosh (default: series, {nthreads} "
               f"thread(s)): {t_pc / t_gnc:.1f}",
-             f"LAPACK floor: eigen-decomposition of the {F[0][0].shape[-1]}-state plant alone "
-             f"(one thread) {t_eig:.3f} s, ratio bound {t_pc / t_eig:.1f}",
+             f"LAPACK floor: two eigenvalue problems of the {F[0][0].shape[-1]}-state plant "
+             f"(poles and zeros; one thread) {t_eig:.3f} s, ratio bound {t_pc / t_eig:.1f} "
+             f"(1 thread), {nthreads * t_pc / t_eig:.1f} ({nthreads} threads)",
              f"closed loops stable (gnc_slosh): {int(res.closed_loop_stable.sum())} of {n}; "
              f"eigenvalue and Nyquist counts consistent: {int(res_eig.consistent.sum())} of {n}; "
              f"Nyquist-only verdict = eigenvalue-checked verdict: "
