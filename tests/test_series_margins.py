@@ -208,6 +208,23 @@ def test_factor_data_pole_zero_residues_match_dense_solves():
             assert np.min(np.abs(zk - z0)) <= 1e-9
 
 
+def test_origin_mask_four_fold_cluster_wider_than_the_three_fold_window():
+    # a perturbed 4 x 4 Jordan block at 0 (two rigid-body double integrators) spreads to
+    # |lambda| = 1e-4 and 3.2e-4, outside the m = 3 window (4.6e-5) but inside m = 4's (5.6e-4):
+    # the prefilter must use the widest window (review finding)
+    from gnc_slosh._core.margins import origin_mask
+    for eps in (1e-16, 1e-14):
+        J = np.diag(np.ones(3), 1)
+        J[3, 0] = eps
+        A = np.zeros((6, 6))
+        A[:4, :4] = J
+        A[4:, 4:] = [[-0.3, 0.4], [-0.4, -0.3]]
+        lam = np.linalg.eigvals(A)
+        m = origin_mask(lam[None])[0]
+        np.testing.assert_array_equal(m, np.abs(lam) < 1e-2)
+        assert m.sum() == 4
+
+
 def test_origin_mask_rounded_jordan_block_and_genuine_slow_poles():
     from gnc_slosh._core.margins import origin_mask
     eps = 1e-17

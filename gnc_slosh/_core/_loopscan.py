@@ -759,8 +759,8 @@ def _fwrap(S, ia, ib):
     Im(1 + L) changes sign, signed zeros as atan2); NaN for a non-finite sample."""
     ar, ai, br, bi = 1.0 + S[ia, 2], S[ia, 3], 1.0 + S[ib, 2], S[ib, 3]
     if not (math.isfinite(ar) and math.isfinite(ai) and math.isfinite(br)
-            and math.isfinite(bi)):
-        return math.nan
+            and math.isfinite(bi)) or (ar == 0 and ai == 0) or (br == 0 and bi == 0):
+        return math.nan                 # arg(1 + L) undefined: the count falls back
     if (math.copysign(1.0, ai) > 0) == (math.copysign(1.0, bi) > 0):
         return 0.0
     raw = math.atan2(bi, br) - math.atan2(ai, ar)
@@ -893,6 +893,7 @@ def _scan_loop(pz, fstart, d, fmap, sch, tau, k, start, grid, cdisk, keep, gc_w,
 
 
 KEEP_CHUNK = 256
+_CHUNK = 32                  # loops per scheduling chunk of the parallel scan
 
 
 def _concat_scans(parts, chunk):
@@ -967,7 +968,9 @@ def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 6
     # loops with every factor modal, then the others (compiled with the Schur path)
     for rows, sch in ((ld.modal_rows, None), (ld.schur_rows, (ld.ft, ld.fb, ld.fc))):
         if rows.size:
-            with _quiet_compile():
+            # small chunks of loops handed to threads as they come free (loops differ in
+            # cost, and a core may be slowed by other work on a shared machine)
+            with _quiet_compile(), numba.parallel_chunksize(_CHUNK):
                 _scan(ld.pz, ld.fstart, ld.d, ld.fmap, sch, ld.tau, rows, start, grid, cd,
                       keep, gc_w, gc_L, gc_n, pc_w, pc_L, pc_n, wind, ends, disk, disk_w,
                       n_samp, n_unres, resp_w, resp_L)

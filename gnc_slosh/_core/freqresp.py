@@ -48,9 +48,12 @@ def stacked(fn, *arrays):
         return fn(*arrays)
     if _pool is None:
         _pool = ThreadPoolExecutor(THREADS, thread_name_prefix="gnc_slosh")
-    edges = np.linspace(0, N, nt + 1).astype(int)
+    # a few chunks per thread, taken as threads come free: on a shared machine one slowed
+    # core then delays only its current chunk, not half of the stack
+    nch = min(4 * nt, max(nt, N // _MIN_CHUNK))
+    edges = np.linspace(0, N, nch + 1).astype(int)
     parts = list(_pool.map(lambda i: fn(*(a[edges[i]:edges[i + 1]] for a in arrays)),
-                           range(nt)))
+                           range(nch)))
     if isinstance(parts[0], tuple):
         return tuple(np.concatenate([p[j] for p in parts]) for j in range(len(parts[0])))
     return np.concatenate(parts)

@@ -73,9 +73,11 @@ def origin_mask(poles):
     mask = mag <= ORIGIN_TOL * rho
     if n < 3:
         return mask
-    # clusters need at least three eigenvalues inside the widest window (m = 3)
+    # a cluster needs at least three eigenvalues inside the widest window (m = 6: the window
+    # (1e-13)^(1/m) rho grows with m)
     fmag = np.where(np.isfinite(mag), mag, np.inf)
-    cand = np.flatnonzero(np.partition(fmag, 2, axis=-1)[:, 2] <= 1e-13 ** (1.0 / 3) * rho[:, 0])
+    widest = 1e-13 ** (1.0 / min(_MAX_CLUSTER, n))
+    cand = np.flatnonzero(np.partition(fmag, 2, axis=-1)[:, 2] <= widest * rho[:, 0])
     if cand.size == 0:
         return mask
     if cand.size < N:
