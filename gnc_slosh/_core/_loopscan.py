@@ -86,14 +86,10 @@ class LoopData(NamedTuple):
     tau: np.ndarray
 
     @property
-    def modal_rows(self):
-        """Loops whose factors are all in modal form (compiled without the Schur path)."""
-        return np.flatnonzero((self.fmap < 0).all(axis=1))
-
-    @property
-    def schur_rows(self):
-        """Loops with at least one factor in Schur form."""
-        return np.flatnonzero((self.fmap >= 0).any(axis=1))
+    def schur(self):
+        """Loops with at least one factor in Schur form (the others are compiled without the
+        Schur path), bool (N,)."""
+        return (self.fmap >= 0).any(axis=1)
 
     def take(self, rows):
         """Sub-stack of the loops ``rows`` (the Schur data is shared)."""
@@ -113,8 +109,9 @@ def second_order_terms(poles, res):
     Returns
     -------
     ndarray, shape (N, 4, nt)
-        Rows :math:`n_0, n_1, c_0, c_1` of the terms; ``nt`` is the largest count over the
-        stack, shorter rows are padded with the zero term :math:`0/(s^2 + s + 1)`.
+        Rows :math:`n_0, n_1, c_0, c_1` of the terms, ``nt = ceil(n / 2)`` (the count for
+        finite poles closed under conjugation); a row with non-finite poles is padded with
+        the zero term :math:`0/(s^2 + s + 1)`.
 
     Notes
     -----
@@ -135,9 +132,7 @@ def second_order_terms(poles, res):
     N, n = P.shape
     if n == 0 or N == 0:
         return np.zeros((N, 4, 0))
-    nu = (P.imag > 0).sum(axis=1)
-    nr = (P.imag == 0).sum(axis=1)
-    out = np.empty((N, 4, int(np.max(nu + (nr + 1) // 2))))
+    out = np.empty((N, 4, (n + 1) // 2))      # pairs + ceil(reals / 2) <= ceil(n / 2)
     _terms(P, R, out)
     return out
 
@@ -395,7 +390,7 @@ def eval_flat(ld: LoopData, idx, omega, derivative: bool = False):
     omega = np.ascontiguousarray(omega, float)
     out = np.empty(idx.size, complex)
     dout = np.empty(idx.size, complex)
-    schur = (ld.fmap[idx] >= 0).any(axis=1) if idx.size else np.zeros(0, bool)
+    schur = ld.schur[idx]
     for sel, sch in ((~schur, None), (schur, (ld.ft, ld.fb, ld.fc))):
         if sel.any():
             o = np.empty(int(sel.sum()), complex)
@@ -607,12 +602,6 @@ def _newton(E, a, b, ya, yb, kind):
 
 
 @numba.njit(inline="always", **_jit)
-def _disk_value(L, c):
-    v = abs(_div(1.0 + 0j, 1.0 + L) + c)
-    return math.inf if math.isnan(v) else v
-
-
-@numba.njit(inline="always", **_jit)
 def _disk_value2(L, c):
     """|1/(1+L) + c|^2 = |1 + c(1+L)|^2/|1+L|^2 (no square root; inf where 1 + L = 0)."""
     fr, fi = 1.0 + L.real, L.imag
@@ -661,7 +650,7 @@ def _peak(E, a, wq, b, c):
         return vbest, xbest
     if not (slo > 0 and shi < 0 and hi > lo):
         vg, xg = _golden(E, a, b, c)
-        return (vg * vg, xg) if vg * vg > vbest else (vbest, xbest)
+        return (vg, xg) if vg > vbest else (vbest, xbest)
     side = 0
     for _ in range(PEAK_ITERS):
         x = hi - shi * (hi - lo) / (shi - slo)
@@ -689,23 +678,23 @@ def _peak(E, a, wq, b, c):
 
 @numba.njit(**_jit)
 def _golden(E, a, b, c):
-    """Golden-section maximisation of |1/(1+L) + c| on [a, b]; (max, argmax)."""
+    """Golden-section maximisation of |1/(1+L) + c|^2 on [a, b]; (max, argmax)."""
     gr = 0.5 * (math.sqrt(5.0) - 1)
     x1 = b - gr * (b - a)
     x2 = a + gr * (b - a)
-    f1 = _disk_value(_ev_cold(E, x1)[0], c)
-    f2 = _disk_value(_ev_cold(E, x2)[0], c)
+    f1 = _disk_value2(_ev_cold(E, x1)[0], c)
+    f2 = _disk_value2(_ev_cold(E, x2)[0], c)
     for _ in range(GOLDEN_ITERS):
         if f1 > f2:
             b = x2
             x2, f2 = x1, f1
             x1 = b - gr * (b - a)
-            f1 = _disk_value(_ev_cold(E, x1)[0], c)
+            f1 = _disk_value2(_ev_cold(E, x1)[0], c)
         else:
             a = x1
             x1, f1 = x2, f2
             x2 = a + gr * (b - a)
-            f2 = _disk_value(_ev_cold(E, x2)[0], c)
+            f2 = _disk_value2(_ev_cold(E, x2)[0], c)
     return (f1, x1) if f1 > f2 else (f2, x2)
 
 
@@ -887,8 +876,8 @@ def _scan_loop(pz, fstart, d, fmap, sch, tau, k, start, grid, cdisk, keep, gc_w,
                     best, wbest = vg, xg
             elif b > a:
                 vg, xg = _golden(E, a, b, cdisk[ci])
-                if vg * vg > best:
-                    best, wbest = vg * vg, xg
+                if vg > best:
+                    best, wbest = vg, xg
         disk[k, ci], disk_w[k, ci] = math.sqrt(best), wbest
 
 
@@ -966,7 +955,9 @@ def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 6
     start = np.ascontiguousarray(start, np.int64)
     grid = np.ascontiguousarray(grid, float)
     # loops with every factor modal, then the others (compiled with the Schur path)
-    for rows, sch in ((ld.modal_rows, None), (ld.schur_rows, (ld.ft, ld.fb, ld.fc))):
+    schur = ld.schur
+    for rows, sch in ((np.flatnonzero(~schur), None),
+                      (np.flatnonzero(schur), (ld.ft, ld.fb, ld.fc))):
         if rows.size:
             # small chunks of loops handed to threads as they come free (loops differ in
             # cost, and a core may be slowed by other work on a shared machine)

@@ -135,25 +135,24 @@ def pole_classes(poles, at0=None):
 
 
 def _zpk_candidates(B, C, D):
-    """Rows with feedthrough, rows of relative degree one, and ``|b||c|``."""
+    """Rows with feedthrough, rows of relative degree one, ``|b||c|`` and ``cb``."""
     b, c, d = B[:, :, 0], C[:, 0, :], D[:, 0, 0]
     scale = np.linalg.norm(c, axis=-1) * np.linalg.norm(b, axis=-1)
     cb = np.einsum("ki,ki->k", c, b)
     rd1 = (d == 0) & (np.abs(cb) >= ZPK_SCALE * scale) & (scale > 0)
-    return (d != 0) & (scale > 0), rd1, scale
+    return (d != 0) & (scale > 0), rd1, scale, cb
 
 
-def _zpk_parts(A, B, C, D):
+def _zpk_parts(A, B, C, D, feed, rd1, scale, cb):
     """Poles, zeros (NaN-padded), residues and the validity mask of a stack of SISO systems
-    with feedthrough or relative degree one (one thread)."""
+    with feedthrough or relative degree one (one thread; the row classes of
+    :func:`_zpk_candidates`)."""
     N, n = A.shape[0], A.shape[-1]
     b, c, d = B[:, :, 0], C[:, 0, :], D[:, 0, 0]
-    feed, rd1, scale = _zpk_candidates(B, C, D)
-    cb = np.einsum("ki,ki->k", c, b)
     with np.errstate(all="ignore"):
         lam = np.linalg.eigvals(A).astype(complex)
         rho = np.maximum(1.0, np.max(np.abs(lam), axis=-1))
-        feed &= np.abs(d) * rho >= ZPK_SCALE * scale      # A - b c/d well scaled
+        feed = feed & (np.abs(d) * rho >= ZPK_SCALE * scale)    # A - b c/d well scaled
         ok = (feed | rd1) & np.all(np.isfinite(lam), axis=-1)
         M = zero_problem(A, b, c, d, cb, feed)
         z = np.full((N, n), np.nan + 0j)
@@ -202,12 +201,12 @@ def factor_data(A, B, C, D) -> ModalData:
         rep = np.zeros(N, np.int64)
         return ModalData(A, B, C, D, one.poles[rep], one.left[rep], one.right[rep],
                          one.modal_ok[rep], (N,), None if one.zeros is None else one.zeros[rep])
-    feed, rd1, _ = _zpk_candidates(B, C, D)
+    feed, rd1, scale, cb = _zpk_candidates(B, C, D)
     if not np.any(feed | rd1):                 # relative degree two or more throughout
         md = modal_data(A, B, C, D)
         md.zeros = grid_zeros(md)
         return md
-    lam, z, res, ok = stacked(_zpk_parts, A, B, C, D)
+    lam, z, res, ok = stacked(_zpk_parts, A, B, C, D, feed, rd1, scale, cb)
     md = ModalData(A, B, C, D, lam, res[:, None, :], np.ones((N, n, 1), complex),
                    np.ones(N, bool), (N,), z)
     bad = np.flatnonzero(~ok)
@@ -236,7 +235,9 @@ def grid_zeros(md: ModalData):
     The zero dynamics of a relative-degree-one SISO system are :math:`\dot x = (A - b (cb)^{-1}
     cA) x` on :math:`cx = 0` (Isidori, *Nonlinear Control Systems*, 1995, Sec. 4.3); one
     :math:`n \times n` eigenvalue problem instead of the pencil's solve and
-    :math:`(n+1) \times (n+1)` problem.
+    :math:`(n+1) \times (n+1)` problem (matrices from
+    :func:`~gnc_slosh._core._polezero.zero_problem`, the origin eigenvalue deflated and put
+    back as 0).
     """
     if md.zeros is not None:
         return md.zeros
@@ -245,21 +246,22 @@ def grid_zeros(md: ModalData):
     out = np.full((N, n), np.nan + 0j)
     if n == 0 or N == 0:
         return out
-    d = D[:, 0, 0]
-    cb = (C @ B)[:, 0, 0]
-    scale = np.linalg.norm(C[:, 0, :], axis=-1) * np.linalg.norm(B[:, :, 0], axis=-1)
+    b, c, d = B[:, :, 0], C[:, 0, :], D[:, 0, 0]
+    cb = np.einsum("ki,ki->k", c, b)
+    scale = np.linalg.norm(c, axis=-1) * np.linalg.norm(b, axis=-1)
     rho = np.maximum(1.0, np.max(np.abs(md.poles), axis=-1))
     feed = np.abs(d) > 1e-12 * scale / rho
     rd1 = ~feed & (np.abs(cb) > 1e-8 * scale)
     rest = ~feed & ~rd1
-    with np.errstate(all="ignore"):
-        if feed.any():
-            k = np.flatnonzero(feed)
-            out[k] = stacked(np.linalg.eigvals, A[k] - B[k] @ C[k] / d[k, None, None])
-        if rd1.any():
-            k = np.flatnonzero(rd1)
-            P = np.eye(n) - B[k] @ C[k] / cb[k, None, None]
-            out[k] = stacked(np.linalg.eigvals, P @ A[k])
+    k = np.flatnonzero(feed | rd1)
+    if k.size:
+        with np.errstate(all="ignore"):
+            M = zero_problem(A[k], b[k], c[k], d[k], cb[k], feed[k])
+        for rows, m in ((k[feed[k]], n), (k[rd1[k]], n - 1)):
+            if rows.size and m:
+                sub = M[np.searchsorted(k, rows), n - m:, n - m:]
+                out[rows, :m] = stacked(np.linalg.eigvals, sub)
+        out[k[rd1[k]], n - 1] = 0.0             # the deflated origin eigenvalue
     if rest.any():
         k = np.flatnonzero(rest)
         out[k] = siso_zeros(A[k], B[k], C[k], D[k], poles=md.poles[k])
