@@ -1,4 +1,4 @@
-"""Series connection of (stacks of) state-space systems (numpy only)."""
+"""Series connection of (stacks of) state-space systems, and their decoupled states (numpy only)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from functools import reduce
 
 import numpy as np
 
-__all__ = ["series", "series_chain"]
+__all__ = ["series", "series_chain", "coupled_states"]
 
 
 def series(s1, s2):
@@ -44,3 +44,29 @@ def series(s1, s2):
 def series_chain(systems):
     """Series connection of a sequence of systems, the first applied first."""
     return reduce(series, systems)
+
+
+def coupled_states(A, C):
+    """States that influence other states or the outputs, bool mask (stack-wide).
+
+    Parameters
+    ----------
+    A, C : ndarray
+        Shapes ``(..., n, n)`` and ``(..., p, n)`` (plain 2-D matrices work too).
+
+    Notes
+    -----
+    State ``j`` is decoupled when its column of ``A`` (over the states still kept) and of
+    ``C`` is exactly zero for every member of the stack; dropping it can decouple others, so
+    the test repeats to a fixed point.  Such a state (e.g. the lateral drift of an
+    attitude-only loop) is unobservable with an eigenvalue exactly at 0 that feedback cannot
+    move: it does not change the transfer.
+    """
+    zc = np.all(C == 0, axis=tuple(range(C.ndim - 1)))
+    keep = np.ones(A.shape[-1], bool)
+    while True:
+        za = np.all(A[..., keep, :] == 0, axis=tuple(range(A.ndim - 1)))
+        drop = keep & za & zc
+        if not drop.any():
+            return keep
+        keep &= ~drop

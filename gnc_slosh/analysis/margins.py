@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 
+from .._core.interconnect import coupled_states
 from .._core.margins import factor_data, loop_margin_kernel
 from ..errors import InputError
 
@@ -294,22 +295,12 @@ def _check_stack(A, B, C, D, delay, source):
 
 
 def _drop_decoupled(A, B, C):
-    """Remove states that nothing depends on (zero column of A and C over the whole stack).
-
-    Such a state (e.g. the lateral drift z of an attitude-only loop) is unobservable with an
-    eigenvalue exactly at 0 that feedback cannot move: it does not change the loop transfer,
-    and keeping it would put an exact closed-loop pole at the origin.
-    """
-    while True:
-        cols_a = np.all(A == 0, axis=tuple(range(A.ndim - 1)))
-        cols_c = np.all(C == 0, axis=tuple(range(C.ndim - 1)))
-        drop = cols_a & cols_c
-        if not drop.any() or drop.all():
-            return A, B, C
-        k = ~drop
-        A = A[..., k][..., k, :]
-        B = B[..., k, :]
-        C = C[..., k]
+    """Remove the states that nothing depends on (:func:`~gnc_slosh._core.interconnect.
+    coupled_states`), unless that would remove them all."""
+    k = coupled_states(A, C)
+    if k.all() or not k.any():
+        return A, B, C
+    return A[..., k][..., k, :], B[..., k, :], C[..., k]
 
 
 def loop_margins_stack(A, B, C, D, *, delay=0.0, omega=None, skew: float = 0.0,

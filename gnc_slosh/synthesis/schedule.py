@@ -45,7 +45,7 @@ import numpy as np
 
 from .. import conventions as cv
 from ..errors import InputError
-from .._core.interconnect import series as _series
+from .._core.interconnect import coupled_states, series as _series
 from . import tunable
 from .hinfstruct import HinfStructResult, hinfstruct
 from .weights import complementary_weight
@@ -104,20 +104,6 @@ def servo(omega=None, damping_ratio=None):
             np.array([[0.0], [omega**2]]), np.array([[1.0, 0.0]]), np.zeros((1, 1)))
 
 
-def _decoupled_states(A, C):
-    """Indices of states that influence neither other states nor the outputs (exactly)."""
-    keep = np.ones(A.shape[0], bool)
-    changed = True
-    while changed:
-        changed = False
-        for j in np.flatnonzero(keep):
-            col = A[keep, j].copy()
-            if not np.any(col) and not np.any(C[:, j]):
-                keep[j] = False
-                changed = True
-    return keep
-
-
 def attitude_design_plant(model, *, actuator=(None, None), delay=0.0, pade_order=2,
                           disk_alpha=2.0 / 3.0, W_S=None, W_T=None, W_KS=None):
     r"""Generalised plant of the attitude loop broken at ``delta_tvc`` (module Notes).
@@ -161,7 +147,7 @@ def attitude_design_plant(model, *, actuator=(None, None), delay=0.0, pade_order
     b = np.asarray(model.B, dtype=float)[:, [j]]
     Cy = np.asarray(model.C, dtype=float)[ii]
     dy = np.asarray(model.D, dtype=float)[ii][:, [j]]
-    keep = _decoupled_states(A, Cy)
+    keep = coupled_states(A, Cy)
     A, b, Cy = A[np.ix_(keep, keep)], b[keep], Cy[:, keep]
     # u -> servo -> delay = return signal delta_ret
     Ac, Bc, Cc, Dc = _series(servo(*actuator), pade_delay(delay, pade_order))
@@ -466,7 +452,7 @@ def scheduled_margins(vehicle, controller, times=None, *, omega=None):
         j = G.input_labels.index(cv.DELTA_TVC)
         A, B, C, D = (np.asarray(M, float) for M in (G.A, G.B, G.C, G.D))
         att = [G.output_labels.index(s) for s in SENSORS]
-        keep = _decoupled_states(A, C[att])
+        keep = coupled_states(A, C[att])
         groups.setdefault(int(keep.sum()), []).append(
             (i, A[np.ix_(keep, keep)], B[keep][:, [j]], C[rows][:, keep], D[rows][:, [j]]))
     parts = []
