@@ -31,7 +31,10 @@ from ..errors import SolverError
 from ..models.stack import pitch_plane_models
 from ..properties import frozen_time_properties
 from ..synthesis.loopshape import LoopConstraints, NicholsRegion
-from ..synthesis.schedule import attitude_block, design_point, initial_pd, scheduled_controller
+from ..synthesis.feasibility import closed_loop_norm, minimise_violation
+from ..synthesis.schedule import (attitude_block, attitude_design_plant, design_point,
+                                  initial_notched, initial_pd, scheduled_controller,
+                                  section_bounds)
 from ..synthesis.weights import complementary_weight
 
 __all__ = ["Verification", "TuneResult", "verify", "tune"]
@@ -213,22 +216,65 @@ class _Designer:
         kw = dict(actuator=req.actuator, delay=req.hardware.delay, disk_alpha=self.disk_alpha,
                   W_T=self.W_T, max_iter=opt.max_iter, sections=self.sections,
                   omega_max=req.structure.omega_max, zeta_max=req.structure.zeta_max)
+        warm = [] if theta0 is None else [theta0]
+        pd = [initial_pd(models[0], omega_n=f * opt.omega_n, sections=self.sections)
+              for f in (1.0, 0.5, 2.0)]
+        feasible = None
+        if self.bands and self.sections:
+            # a PD start destabilises the lightly damped mode of a gain-stabilised band: find a
+            # stabilising start that meets the constraints first (phase 1), notched starts too
+            feasible = self._phase1(lc, models, warm + self._notched(models[0]) + pd)
+        starts = ([feasible.theta] if feasible is not None and feasible.stable else []) + warm + pd
+        r = self._hinf(models, starts, lc, kw)
+        if r is None or lc.worst(r.theta) > 0:
+            if feasible is None:   # the H-infinity design misses the constraints: phase 1
+                feasible = self._phase1(lc, models, ([] if r is None else [r.theta]) + warm
+                                        + self._notched(models[0]) + pd)
+                if feasible.stable:
+                    r2 = self._hinf(models, [feasible.theta], lc, kw)
+                    if r2 is not None and (r is None or lc.worst(r2.theta) < lc.worst(r.theta)):
+                        r = r2
+            if feasible.stable and feasible.worst <= 0 and (r is None or lc.worst(r.theta) > 0):
+                # the H-infinity polish left the feasible set: keep the phase-1 design
+                return feasible.theta, self._gamma(models, feasible.theta, kw), feasible.worst
+        if r is None:   # no start stabilises: keep the first one, verification reports it
+            return starts[0], np.inf, lc.worst(starts[0])
+        return r.theta, r.gamma, lc.worst(r.theta)
+
+    def _notched(self, model):
+        """Notched PD starts (none without gain-stabilised bands)."""
+        opt = self.req.design
+        bands = [(a, b) for a, b, _ in self.bands]
+        if not bands or not self.sections:
+            return []
+        lowest = min(a for a, _ in bands)
+        return [initial_notched(model, bands, omega_n=f * opt.omega_n,
+                                omega_lowpass=g * lowest, sections=self.sections)
+                for f in (0.5, 0.8, 1.2) for g in (0.5, 0.9)]
+
+    def _phase1(self, lc, models, starts):
+        req = self.req
+        plants = [attitude_design_plant(m, actuator=req.actuator, delay=req.hardware.delay)
+                  for m in models]
+        bounds = section_bounds(self.sections, req.structure.omega_max, req.structure.zeta_max)
+        return minimise_violation(lc, plants, starts, bounds=bounds)
+
+    def _hinf(self, models, starts, lc, kw):
+        """The penalised H-infinity design from the first start that works (None if none)."""
+        opt = self.req.design
         with warnings.catch_warnings():
             # the design plant has no feedthrough to z and no measurement noise (singular by
             # construction, as in design_schedule); the section bounds keep it bounded
             warnings.filterwarnings("ignore", message="hinfstruct: singular problem")
-            starts = [] if theta0 is None else [theta0]
-            starts += [initial_pd(models[0], omega_n=f * opt.omega_n, sections=self.sections)
-                       for f in (1.0, 0.5, 2.0)]
             r = None
-            for th in starts:   # the nearest design, else PD placements at this point
+            for th in starts:
                 try:
                     r = design_point(models, th, starts=opt.starts, penalty=lc, **kw)
                     break
                 except SolverError:
                     continue
-            if r is None:   # no start stabilises: keep the first one, verification reports it
-                return starts[0], np.inf, lc.worst(starts[0])
+            if r is None:
+                return None
             for _ in range(2):   # exact penalty: raise the factor while a constraint is violated
                 if lc.worst(r.theta) <= 0:
                     break
@@ -237,7 +283,15 @@ class _Designer:
                     r = design_point(models, r.theta, starts=1, penalty=lc, **kw)
                 except SolverError:   # keep the last design
                     break
-        return r.theta, r.gamma, lc.worst(r.theta)
+            lc.weight = 10.0
+        return r
+
+    def _gamma(self, models, theta, kw):
+        """Closed-loop H-infinity norm of the design objective at ``theta`` (worst model)."""
+        plants = [attitude_design_plant(m, actuator=kw["actuator"], delay=kw["delay"],
+                                        disk_alpha=kw["disk_alpha"], W_T=kw["W_T"])
+                  for m in models]
+        return closed_loop_norm(plants, self.block, theta)
 
 
 def _controller(req, designs):

@@ -37,6 +37,7 @@ Theorem 17.3); its (sub)gradient is that of the most violated :math:`v_i`, from
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -152,21 +153,79 @@ class LoopConstraints:
         self.crossover = crossover
         w = design_grid(models) if omega is None else np.asarray(omega, float).ravel()
         extra = [np.linspace(a, b, 60) for a, b, _ in self.gain_bands]
-        self.omega = np.unique(np.concatenate([w] + extra))
-        s = 1j * self.omega
-        P = []
+        self._plants = []
         for m in models:
             j = m.input_labels.index(cv.DELTA_TVC)
             ii = [m.output_labels.index(n) for n in (cv.THETA_IMU, cv.THETA_DOT_IMU)]
             A, B = np.asarray(m.A, float), np.asarray(m.B, float)[:, [j]]
             C, D = np.asarray(m.C, float)[ii], np.asarray(m.D, float)[ii][:, [j]]
-            P.append(freqresp(A, B, C, D, self.omega)[:, 0, :])     # (2, n_w)
-        Aa, Ba, Ca, Da = servo_matrices(*actuator)
-        act = freqresp(Aa, Ba, Ca, Da, self.omega)[0, 0] if Aa.size else \
-            np.full(self.omega.size, Da[0, 0], complex) if Da.size else np.ones(self.omega.size)
-        # -A e^{-s tau} P: the loop without the controller, (n_models, 2, n_w)
-        self._G = -np.array(P) * (act * np.exp(-s * float(delay)))[None, None, :]
+            self._plants.append((A, B, C, D))
+        self._servo = servo_matrices(*actuator)
+        self._delay = float(delay)
+        self._set_grid(np.unique(np.concatenate([w] + extra)))
+
+    def _response(self, omega):
+        """-A e^{-s tau} P on ``omega``: the loop without the controller, (n_models, 2, n_w)."""
+        P = [freqresp(A, B, C, D, omega)[:, 0, :] for A, B, C, D in self._plants]
+        Aa, Ba, Ca, Da = self._servo
+        act = freqresp(Aa, Ba, Ca, Da, omega)[0, 0] if Aa.size else \
+            np.full(omega.size, Da[0, 0], complex) if Da.size else np.ones(omega.size)
+        return -np.array(P) * (act * np.exp(-1j * omega * self._delay))[None, None, :]
+
+    def _set_grid(self, omega):
+        self.omega = omega
+        self._G = self._response(omega)
         self._masks = self._build_masks()
+
+    def refine(self, theta: np.ndarray, *, n_base: int = 4000, n_cluster: int = 200) -> int:
+        r"""Add to the grid the frequencies where a constraint is violated between grid points.
+
+        The check grid is log-spaced (``n_base`` points over the grid's span) plus, at every
+        lightly damped pole of the design models and of the controller, the offsets
+        :math:`\omega_d(1 \pm \zeta u)` with :math:`u` log-spaced over
+        :math:`[10^{-2}, \min(10^3, 0.5/\zeta)]` (``n_cluster`` per side): the circle of a
+        strong resonance reaches the critical point far outside its half-power band (at
+        :math:`u` of the order of its peak gain), where a fixed cluster misses it.  Each local
+        maximum of the violation on it with :math:`v > 0` is added (an exchange step of
+        semi-infinite programming, Hettich & Kortanek 1993, SIAM Review 35(3), Sec. 7).
+
+        Parameters
+        ----------
+        theta : ndarray
+            Block parameters.
+        n_base, n_cluster : int
+            Sizes of the check grid.
+
+        Returns
+        -------
+        int
+            Number of frequencies added (0: no violation between the grid points).
+        """
+        Ak = self.block.matrices(np.asarray(theta, float))[0]
+        lam = [np.linalg.eigvals(A) for A, _, _, _ in self._plants]
+        if Ak.size:
+            lam.append(np.linalg.eigvals(Ak))
+        lam = np.concatenate(lam)
+        lo, hi = float(self.omega[0]), float(self.omega[-1])
+        parts = [np.geomspace(lo, hi, n_base)]
+        wn = np.abs(lam)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            zeta = -lam.real / wn
+        for w0, z in zip(wn[(lam.imag > 0) & (zeta < 0.3)], zeta[(lam.imag > 0) & (zeta < 0.3)]):
+            z = max(z, 1e-6)
+            u = np.geomspace(1e-2, min(1e3, 0.5 / z), n_cluster)
+            wd = w0 * np.sqrt(max(1.0 - z * z, 0.0))
+            parts.append(wd * (1.0 + z * np.concatenate([-u[::-1], [0.0], u])))
+        w = np.unique(np.concatenate(parts))
+        w = w[(w >= lo) & (w <= hi)]
+        check = copy.copy(self)
+        check._set_grid(w)
+        v = check.pointwise(theta)
+        bad = (v > 0) & (v >= np.roll(v, 1)) & (v >= np.roll(v, -1))
+        new = np.setdiff1d(w[bad], self.omega)
+        if new.size:
+            self._set_grid(np.unique(np.concatenate([self.omega, new])))
+        return int(new.size)
 
     def _build_masks(self):
         w = self.omega
@@ -267,6 +326,32 @@ class LoopConstraints:
         if not derivative:
             return v, None
         return v, (np.concatenate(ds, axis=1) if ds else np.zeros((dL.shape[0], 0)))
+
+    def pointwise(self, theta: np.ndarray) -> np.ndarray:
+        """Largest normalised violation at each grid frequency (over models and constraints).
+
+        Parameters
+        ----------
+        theta : ndarray, shape (n_params,)
+            Block parameters.
+
+        Returns
+        -------
+        ndarray, shape (n_w,)
+        """
+        v, _ = self.violations(theta)
+        n_m, n_w = len(self._plants), self.omega.size
+        out = np.full(n_w, -np.inf)
+        k = 0
+        if self.region is not None:
+            out = np.max(v[:n_m * n_w].reshape(n_m, n_w), axis=0)
+            k = n_m * n_w
+        for _, mask, _ in self._masks:
+            n = int(mask.sum())
+            part = v[k:k + n_m * n].reshape(n_m, n)
+            out[mask] = np.maximum(out[mask], np.max(part, axis=0))
+            k += n_m * n
+        return out
 
     def worst(self, theta: np.ndarray) -> float:
         """Largest normalised violation.

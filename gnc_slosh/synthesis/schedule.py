@@ -38,7 +38,7 @@ Gains are designed at the breakpoints and interpolated linearly in time by
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
@@ -65,9 +65,9 @@ if TYPE_CHECKING:
 #: Servo ``(omega, damping_ratio)``: rad/s (None: no servo) and - (None: first order).
 Servo = tuple[float | None, float | None]
 
-__all__ = ["attitude_design_plant", "attitude_block", "initial_pd", "design_point",
-           "section_bounds",
-           "ScheduledDesign", "design_schedule", "scheduled_controller"]
+__all__ = ["attitude_design_plant", "attitude_block", "initial_pd", "initial_notched",
+           "design_point", "section_bounds", "ScheduledDesign", "design_schedule",
+           "scheduled_controller"]
 
 #: Measurements of the attitude loop.
 SENSORS = (cv.THETA_IMU, cv.THETA_DOT_IMU)
@@ -280,6 +280,60 @@ def initial_pd(model: control.StateSpace, *, omega_n: float = 2.0, zeta: float =
     parts = [tunable.Gain(1, 2).pack([[-kt, -kq]])]
     parts += [sec.pack(omega_z=2 * wf * 2**i, zeta_z=0.7, omega_p=wf * 2**i, zeta_p=0.7)
               for i in range(sections)]
+    return np.concatenate(parts)
+
+
+def initial_notched(model: control.StateSpace, bands: Sequence[tuple[float, float]], *,
+                    omega_n: float = 2.0, zeta: float = 0.7, omega_lowpass: float = 10.0,
+                    zeta_notch: float = 1e-3, sections: int = 2) -> np.ndarray:
+    r"""Start parameters of :func:`attitude_block` for gain-stabilised bands: the rigid-body PD of
+    :func:`initial_pd`, a notch on each lightly damped mode of ``model`` inside ``bands`` and
+    low-pass sections for the rest.
+
+    The notch on a mode of damped frequency :math:`\omega_b` is the unit-DC-gain section
+    :math:`(s^2 + 2\zeta_n\omega_b s + \omega_b^2)/(s^2 + 1.4\,\omega_b s + \omega_b^2)`,
+    of depth :math:`\zeta_n/0.7` at :math:`\omega_b`; a low-pass section has its poles at
+    ``omega_lowpass`` (damping 0.5, each further one an octave higher) and its zeros at
+    400 rad/s (the upper frequency bound of :func:`section_bounds`).  At most ``sections - 1``
+    notches are placed when ``sections > 1`` (one section stays a low-pass), the modes with the
+    smallest damping first.
+
+    Parameters
+    ----------
+    model : control.StateSpace
+        Pitch-plane model, as for :func:`initial_pd`.
+    bands : sequence of (float, float)
+        Gain-stabilised bands ``(omega_min, omega_max)``, rad/s.
+    omega_n, zeta : float
+        Rigid-body closed-loop natural frequency (rad/s) and damping of the PD.
+    omega_lowpass : float
+        Pole frequency of the first low-pass section, rad/s.
+    zeta_notch : float
+        Numerator damping of the notches.
+    sections : int
+        Number of sections (as :func:`attitude_block`).
+
+    Returns
+    -------
+    ndarray, shape (2 + 4 sections,)
+        Parameter vector of :func:`attitude_block`.
+    """
+    lam = np.linalg.eigvals(np.asarray(model.A, float))
+    lam = lam[lam.imag > 0]
+    zeta_m = -lam.real / np.abs(lam)
+    wd = lam.imag
+    inside = np.zeros(lam.size, bool)
+    for a, b in bands:
+        inside |= (wd >= a) & (wd <= b)
+    sel = np.flatnonzero(inside & (zeta_m < 0.05))
+    modes = wd[sel[np.argsort(zeta_m[sel])]]
+    n_notch = min(modes.size, sections - 1 if sections > 1 else sections)
+    sec = tunable.SecondOrderFilter(positive_damping=True)
+    parts = [initial_pd(model, omega_n=omega_n, zeta=zeta, sections=0)]
+    parts += [sec.pack(omega_z=w, zeta_z=zeta_notch, omega_p=w, zeta_p=0.7)
+              for w in np.sort(modes[:n_notch])]
+    parts += [sec.pack(omega_z=399.0, zeta_z=1.0, omega_p=omega_lowpass * 2.0**i, zeta_p=0.5)
+              for i in range(sections - n_notch)]
     return np.concatenate(parts)
 
 
