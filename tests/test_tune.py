@@ -227,3 +227,67 @@ def test_bundled_tune_runs_verify(vehicle, tmp_path):
                  "--out", str(out), "--quiet"]) == 0
     assert main(["margins", vehicle, "--controller", str(out / "controller.toml"),
                  "--out", str(tmp_path / "m"), "--quiet"]) == 0
+
+
+DISP = """
+name = "tiny dispersions"
+[provenance]
+source = "test fixture"
+[sampling]
+method = "lhs"
+samples = 12
+seed = 3
+[verification]
+probability = 0.9
+confidence = 0.5
+[[parameters]]
+target = "structure.inertia"
+distribution = "uniform"
+lo = {lo}
+hi = {hi}
+justification = "test fixture: a wide inertia range, so that the control authority spans {lo}-{hi}x"
+"""
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+def test_tune_with_dispersions_verifies_the_samples_like_gnc_slosh_dispersions(tmp_path, capsys):
+    """With a [dispersions] table, the samples are verified once the nominal design holds:
+    the tune's failing-sample count equals an independent recount from the margins of
+    ``run_dispersions`` on the written controller (against the same 6 dB / 30 deg goals), the
+    worst failing samples join the design set at their worst times, and the exit code follows
+    the order-statistics verdict (0 only when it holds)."""
+    from gnc_slosh.description import load_vehicle
+    from gnc_slosh.dispersions import load_dispersions, run_dispersions
+    req = _req(tmp_path, times="[0.0, 20.0]")
+    (tmp_path / "disp.toml").write_text(DISP.format(lo=0.25, hi=4.0))
+    req.write_text(req.read_text() + '[dispersions]\nfile = "disp.toml"\ndesign_samples = 2\n'
+                   'rounds = 1\n')
+    out = tmp_path / "tune"
+    code = main(["tune", str(tmp_path / "tiny.toml"), "--requirements", str(req),
+                 "--out", str(out), "--quiet"])
+    text = (out / "report.md").read_text()
+    assert "## Dispersed vehicles" in text and "joined the design set" in text
+    ctrl = load_controller(out / "controller.toml")
+    res = run_dispersions(load_vehicle(tmp_path / "tiny.toml"), ctrl,
+                          load_dispersions(tmp_path / "disp.toml"), n_workers=0)
+    st = res.closed_loop_stable
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ok = st & (20 * np.log10(res.gain_margin_upper) >= 6.0) \
+            & (20 * np.log10(res.gain_margin_lower) <= -6.0) \
+            & (np.degrees(res.phase_margin) >= 30.0)
+    k = int((~ok.all(axis=1)).sum())
+    assert f"**{k} samples fail**" in text
+    assert k > 0 and code == 1   # a 16x authority range cannot hold 6 dB everywhere with a PD
+    assert "NOT over the dispersed vehicles" in capsys.readouterr().out
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+def test_tune_with_narrow_dispersions_exits_0(tmp_path):
+    """A +-1 % inertia range: every sample keeps the margins, the verdict holds, exit 0."""
+    req = _req(tmp_path, times="[0.0, 20.0]")
+    (tmp_path / "disp.toml").write_text(DISP.format(lo=0.99, hi=1.01))
+    req.write_text(req.read_text() + '[dispersions]\nfile = "disp.toml"\n')
+    out = tmp_path / "tune"
+    assert main(["tune", str(tmp_path / "tiny.toml"), "--requirements", str(req),
+                 "--out", str(out), "--quiet"]) == 0
+    assert "**0 samples fail**" in (out / "report.md").read_text()

@@ -49,6 +49,8 @@ from pathlib import Path
 import numpy as np
 
 from .._compare import ArrayEq
+from ..errors import InputError
+from .bundled import resolve
 from ._fields import Check, FrozenDict, Table, freeze, read_toml, set_fields
 from .schema import keys
 
@@ -119,6 +121,24 @@ class GainBand:
         if not g < 0:
             c.fail("max_gain_db", g, "must be negative (a gain-stabilised band has |L| < 1)")
         set_fields(self, omega_min=lo, omega_max=hi, max_gain_db=g)
+
+
+@dataclass(frozen=True)
+class DispersionOptions:
+    """Dispersed vehicles in the tune run: the dispersion file ``path``, the worst failing
+    samples added to the design set per round (``design_samples``) and the number of such
+    rounds (``rounds``)."""
+
+    path: Path
+    design_samples: int = 2
+    rounds: int = 2
+
+    def __post_init__(self):
+        c = Check("DispersionOptions")
+        set_fields(self, path=Path(self.path),
+                   design_samples=c.integer("design_samples", self.design_samples, minimum=0,
+                                            maximum=20),
+                   rounds=c.integer("rounds", self.rounds, minimum=0, maximum=10))
 
 
 @dataclass(frozen=True)
@@ -224,10 +244,13 @@ class TuneRequirements(ArrayEq):
     gain_bands: tuple[GainBand, ...] = ()
     structure: TuneStructure = field(default_factory=TuneStructure)
     design: DesignOptions = field(default_factory=DesignOptions)
+    dispersions: DispersionOptions | None = None
     provenance: FrozenDict = field(default_factory=FrozenDict, compare=False)
 
     def __post_init__(self):
         c = Check(self.source if isinstance(self.source, str) else "TuneRequirements")
+        if self.dispersions is not None:
+            c.instance("dispersions", self.dispersions, DispersionOptions)
         c.string("name", self.name)
         c.instance("margins", self.margins, MarginGoals)
         c.instance("hardware", self.hardware, Hardware)
@@ -269,6 +292,21 @@ def _crossover(tab: Table):
     return lo, hi
 
 
+def _dispersions(tab: Table, source: str) -> DispersionOptions:
+    """The ``[dispersions]`` table, its file resolved next to the requirements file, else as a
+    bundled name."""
+    tab.check_keys(keys("requirements.dispersions"))
+    name = tab.string("file", tab.get("file"))
+    here = Path(source).parent / name
+    try:
+        path = here if here.is_file() else resolve(name, "dispersions")
+    except InputError as exc:   # the bundled lookup failed: name this file and field
+        tab.fail("file", name, f"is neither a file next to {Path(source).name} nor a bundled "
+                 f"dispersion file ({exc})")
+    opts = {k: tab.get(k) for k in ("design_samples", "rounds") if tab.has(k)}
+    return tab.build(DispersionOptions, None, path=path, **opts)
+
+
 def requirements_from_dict(data: dict, source: str = "<requirements>") -> TuneRequirements:
     """Build :class:`TuneRequirements` from parsed TOML data.
 
@@ -298,13 +336,14 @@ def requirements_from_dict(data: dict, source: str = "<requirements>") -> TuneRe
     bands = tuple(t.make(GainBand, keys("requirements.gain_stabilisation"))
                   for t in top.tables("gain_stabilisation"))
     cross = _crossover(top.table("crossover")) if top.has("crossover") else None
+    disp = _dispersions(top.table("dispersions"), source) if top.has("dispersions") else None
     prov = top.get("provenance", {})
     if not isinstance(prov, dict):
         top.fail("provenance", prov, "must be a table")
     name = top.string("name", top.get("name", Path(source).stem))
     return top.build(TuneRequirements, None, name=name, source=source, margins=margins,
                      hardware=hardware, crossover=cross, gain_bands=bands,
-                     structure=structure, design=design, provenance=prov)
+                     structure=structure, design=design, dispersions=disp, provenance=prov)
 
 
 def load_requirements(path: str | Path) -> TuneRequirements:

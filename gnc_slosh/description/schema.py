@@ -274,6 +274,8 @@ _SECTIONS = [
         _k("structure", _T, "-", "2 sections", "", "Controller structure."),
         _k("hardware", _T, "-", REQUIRED, "", "Servo and loop delay of the design."),
         _k("design", _T, "-", "auto", "", "Design points and optimiser options."),
+        _k("dispersions", _T, "-", "none", "", "Dispersed vehicles joining the design and "
+           "the verification."),
     )),
     Section("requirements.margins", "[margins]", "Margin goals at the plant input "
             "(EUCASS 2023 Fig. 7 defaults: the Nichols exclusion region 6 dB / 30 deg, a hard "
@@ -326,6 +328,17 @@ _SECTIONS = [
            "Design tightening of the phase margin."),
         _k("omega_n", _N, "rad/s", "2", "> 0", "Natural frequency of the start PD."),
         _k("bandwidth", _N, "rad/s", "8", "> 0", "Complementary-sensitivity weight corner."),
+    )),
+    Section("requirements.dispersions", "[dispersions]", "Dispersed vehicles in the same run: "
+            "once the nominal loop is verified at every time, the samples of a dispersion file "
+            "are verified too (the margin goals at every time; the file's [verification] "
+            "probability and confidence decide), and the worst failing samples join the design "
+            "set at their worst times.", (
+        _k("file", _S, "-", REQUIRED, "", "Dispersion file: a path (relative to this file) or "
+           "a bundled name."),
+        _k("design_samples", _I, "-", "2", "0 to 20",
+           "Worst failing samples added to the design set per round."),
+        _k("rounds", _I, "-", "2", "0 to 10", "Design rounds with dispersed samples."),
     )),
     Section("trajectory", "columns", "The trajectory CSV: lines starting with ``#`` are "
             "provenance comments; the first other line is the header, each column "

@@ -98,26 +98,46 @@ class Verification:
         return best[:3]
 
 
+def _masked(defined, x):
+    """``x`` where the margins are defined (NaN counted as missed), ``inf`` elsewhere."""
+    return np.where(defined, np.nan_to_num(x, nan=np.inf, neginf=-1e300), np.inf)
+
+
+def margin_deficits(goals, stable, gm_upper_db, gm_lower_db, pm_deg, disk, delay) -> dict:
+    """Deficits of the margin goals (:class:`~gnc_slosh.description.requirements.MarginGoals`)
+    for margins of any common shape: ``stability`` (-1 stable, ``inf`` not) and one array per
+    goal (units of :data:`UNITS`; ``inf`` where the closed loop is unstable or a margin is
+    undefined)."""
+    st = np.asarray(stable, bool)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        defined = st & (np.asarray(disk, float) > 0)
+
+        def d(x):
+            return _masked(defined, x)
+
+        out = {"stability": np.where(defined, -1.0, np.inf),
+               "gain_margin_upper": d(goals.gain_margin_upper_db - np.asarray(gm_upper_db)),
+               "gain_margin_lower": d(np.asarray(gm_lower_db) + goals.gain_margin_lower_db),
+               "phase_margin": d(goals.phase_margin_deg - np.asarray(pm_deg))}
+        if goals.disk_margin > 0:
+            out["disk_margin"] = d(goals.disk_margin - np.asarray(disk))
+        if goals.delay_margin > 0:
+            out["delay_margin"] = d(goals.delay_margin - np.asarray(delay))
+    return out
+
+
 def verify(vehicle, ctrl, req, times=None) -> Verification:
     """Check the requirements ``req`` (:class:`~gnc_slosh.description.requirements.
     TuneRequirements`) for the controller ``ctrl`` at every trajectory time (or ``times``)."""
     stack = controller_margins(vehicle, ctrl, times)
-    m = req.margins
-    st = np.asarray(stack.closed_loop_stable, bool)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        defined = st & (np.asarray(stack.disk_margin, float) > 0)
+    out = margin_deficits(req.margins, stack.closed_loop_stable, stack.gain_margin_upper_db,
+                          stack.gain_margin_lower_db, stack.phase_margin_deg,
+                          stack.disk_margin, stack.delay_margin)
+    defined = np.isfinite(out["stability"])
 
-        def d(x):
-            return np.where(defined, np.nan_to_num(x, nan=np.inf, neginf=-1e300), np.inf)
+    def d(x):
+        return _masked(defined, x)
 
-        out = {"stability": np.where(defined, -1.0, np.inf),
-               "gain_margin_upper": d(m.gain_margin_upper_db - stack.gain_margin_upper_db),
-               "gain_margin_lower": d(stack.gain_margin_lower_db + m.gain_margin_lower_db),
-               "phase_margin": d(m.phase_margin_deg - stack.phase_margin_deg)}
-        if m.disk_margin > 0:
-            out["disk_margin"] = d(m.disk_margin - stack.disk_margin)
-        if m.delay_margin > 0:
-            out["delay_margin"] = d(m.delay_margin - stack.delay_margin)
     gi, gw, _ = stack.gain_crossovers
     n = len(stack)
     lo_w = np.full(n, np.nan)
@@ -165,9 +185,14 @@ class TuneResult:
     history : list of dict
         One entry per verification: design times, failing times, binding requirement.
     ok : bool
-        Verification holds at every time.
+        Verification holds at every time (and, with a dispersion file, its verdict holds).
     stop_reason : str
     elapsed_s : float
+    dispersed : DispersedVerification or None
+        The margin goals over the dispersed samples (with a ``[dispersions]`` table and a
+        nominal design verified at every time).
+    dispersed_design : tuple of (int, float, float)
+        ``(sample, time, design time)`` of each dispersed vehicle that joined the design set.
     """
 
     controller: Controller
@@ -179,6 +204,8 @@ class TuneResult:
     ok: bool
     stop_reason: str
     elapsed_s: float
+    dispersed: object = None
+    dispersed_design: tuple = ()
 
 
 def _snap(vehicle, t):
@@ -206,10 +233,11 @@ class _Designer:
         st = pitch_plane_models(frozen_time_properties(self.vehicle, np.asarray(times, float)))
         return [st.at(i) for i in range(len(times))]
 
-    def design(self, t, neighbours, theta0):
-        """(theta, gamma, violation) at ``t`` over it and the midpoints to ``neighbours``."""
+    def design(self, t, neighbours, theta0, extra=()):
+        """(theta, gamma, violation) at ``t`` over it, the midpoints to ``neighbours`` and the
+        ``extra`` models (dispersed vehicles)."""
         req, opt = self.req, self.req.design
-        models = self.models([t] + [0.5 * (t + s) for s in neighbours])
+        models = self.models([t] + [0.5 * (t + s) for s in neighbours]) + list(extra)
         lc = LoopConstraints(models, self.block, actuator=req.actuator,
                              delay=req.hardware.delay, region=self.region,
                              gain_bands=tuple(self.bands), crossover=req.crossover, weight=10.0)
@@ -276,8 +304,8 @@ class _Designer:
             if r is None:
                 return None
             for _ in range(2):   # exact penalty: raise the factor while a constraint is violated
-                if lc.worst(r.theta) <= 0:
-                    break
+                if lc.worst(r.theta) <= 0 and lc.refine(r.theta) == 0:
+                    break   # (also between the grid points)
                 lc.weight *= 10.0
                 try:
                     r = design_point(models, r.theta, starts=1, penalty=lc, **kw)
@@ -392,12 +420,76 @@ def tune(vehicle, req, *, time_limit=None, progress=None) -> TuneResult:
             break
         pending = [new[0]]
     score, ctrl, v, designs = best
+    dispersed, joined = None, []
+    if req.dispersions is not None and score[0] == 0:
+        ctrl, v, designs, dispersed, joined, note = _dispersed_rounds(
+            vehicle, req, designer, designs, ctrl, v, say,
+            deadline=t_start + limit, history=history, t_start=t_start)
+        reason += note
     t = np.array(sorted(designs))
+    ok = bool(score[0] == 0 and (dispersed is None or dispersed.met))
     return TuneResult(controller=ctrl, verification=v, design_times=t,
                       gammas=np.array([designs[s][1] for s in t]),
                       constraint_violation=np.array([designs[s][2] for s in t]),
-                      history=history, ok=score[0] == 0, stop_reason=reason,
-                      elapsed_s=time.perf_counter() - t_start)
+                      history=history, ok=ok, stop_reason=reason,
+                      elapsed_s=time.perf_counter() - t_start, dispersed=dispersed,
+                      dispersed_design=tuple(joined))
+
+
+def _dispersed_rounds(vehicle, req, designer, designs, ctrl, v, say, *, deadline, history,
+                      t_start):
+    """Verify over the dispersion file's samples; while the verdict fails, the worst failing
+    samples (at their worst times) join the design point nearest that time, which is designed
+    again; a redesign is kept only when the nominal verification still holds at every time."""
+    from ..dispersions import load_dispersions, sample_values
+    from ._tune_dispersed import sample_model, verify_dispersed
+
+    opt = req.dispersions
+    spec = load_dispersions(opt.path)
+    values = sample_values(spec)
+    traj = np.asarray(vehicle.trajectory.t, float)
+    extra: dict[float, list] = {}
+    joined: list[tuple[int, float, float]] = []
+    note = ""
+    for rnd in range(opt.rounds + 1):
+        say(f"dispersed verification ({spec.samples} samples x {traj.size} times)")
+        dv = verify_dispersed(vehicle, ctrl, req, spec)
+        history.append({"design_times": sorted(designs), "failing": 0,
+                        "dispersed_failing": dv.k, "dispersed_samples": dv.n,
+                        "elapsed_s": time.perf_counter() - t_start})
+        if dv.met:
+            return ctrl, v, designs, dv, joined, f"; dispersed: {dv.k} of {dv.n} samples fail, " \
+                f"the {spec.probability:g} / {spec.confidence:g} verdict holds"
+        note = f"; dispersed: {dv.k} of {dv.n} samples fail, the {spec.probability:g} / " \
+            f"{spec.confidence:g} verdict does not hold"
+        worst = dv.worst(opt.design_samples)
+        if rnd == opt.rounds or not worst:
+            break
+        if time.perf_counter() > deadline:
+            note += " (time limit reached)"
+            break
+        touched = set()
+        for s, k in worst:
+            td = min(designs, key=lambda d: abs(d - traj[k]))
+            extra.setdefault(td, []).append(sample_model(vehicle, ctrl, spec, values[s], k))
+            joined.append((s, float(traj[k]), td))
+            touched.add(td)
+        trial = dict(designs)
+        ordered = sorted(trial)
+        for td in sorted(touched):
+            i = ordered.index(td)
+            nb = ordered[max(i - 1, 0):i] + ordered[i + 1:i + 2]
+            say(f"design at t = {td:g} s with {len(extra[td])} dispersed vehicle(s)")
+            trial[td] = designer.design(td, nb, designs[td][0], extra=extra[td])
+        ctrl2 = _controller(req, trial)
+        v2 = verify(vehicle, ctrl2, req)
+        if np.any(~v2.ok):
+            name, k, amount = v2.binding()
+            note += (f"; the design with dispersed vehicles fails the nominal verification "
+                     f"({deficit_text(name, amount)} at t = {traj[k]:g} s): kept the nominal one")
+            break
+        designs, ctrl, v = trial, ctrl2, v2
+    return ctrl, v, designs, dv, joined, note
 
 
 def deficit_text(name, amount) -> str:

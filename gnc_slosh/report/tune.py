@@ -33,7 +33,7 @@ from ..description.requirements import TuneRequirements, load_requirements
 from ..errors import InputError
 from ._atomic import ReportFiles
 from ._progress import Progress
-from ._tune_engine import UNITS, TuneResult, deficit_text, tune
+from ._tune_engine import SCALES, UNITS, TuneResult, deficit_text, tune
 
 __all__ = ["register", "controller_toml", "write_tune_report"]
 
@@ -149,8 +149,7 @@ def _markdown(res, vehicle, req) -> str:
            f"gnc_slosh {__version__}; vehicle `{vehicle.source}`; {len(s)} trajectory times "
            f"{s.times[0]:g}-{s.times[-1]:g} s; loop broken at delta_tvc; run time "
            f"{res.elapsed_s:.0f} s; stop: {res.stop_reason}.", "",
-           "**Verdict: " + ("verified at every trajectory time.**" if res.ok else
-                            f"requirements violated at {n_bad} of {len(s)} times.**"), "",
+           "**Verdict: " + _verdict(res, n_bad, len(s)) + "**", "",
            f"Binding requirement: **{name}** at t = {s.times[k]:g} s: "
            f"{deficit_text(name, amount)}.", ""]
     out += _requirements_md(req)
@@ -165,8 +164,14 @@ def _markdown(res, vehicle, req) -> str:
             "| # | design points | failing times | binding | at t [s] | deficit |",
             "|---|---|---|---|---|---|"]
     for i, h in enumerate(res.history):
+        if "dispersed_failing" in h:
+            out.append(f"| {i + 1} | {len(h['design_times'])} | 0 | dispersed: "
+                       f"{h['dispersed_failing']} of {h['dispersed_samples']} samples fail "
+                       "| - | - |")
+            continue
         out.append(f"| {i + 1} | {len(h['design_times'])} | {h['failing']} | {h['binding']} | "
                    f"{h['binding_time']:g} | {_f(h['deficit'])} |")
+    out += _dispersed_md(res, req)
     out += ["", "## Failures", ""]
     if res.ok:
         out += ["None.", ""]
@@ -186,6 +191,46 @@ def _markdown(res, vehicle, req) -> str:
         out.append("| " + " | ".join(_f(float(x)) for x in row) + " |")
     out.append("")
     return "\n".join(out)
+
+
+def _verdict(res, n_bad, n):
+    dv = res.dispersed
+    if n_bad:
+        return f"requirements violated at {n_bad} of {n} times."
+    if dv is None:
+        return "verified at every trajectory time."
+    return "verified at every trajectory time" + (" and over the dispersed vehicles." if dv.met
+                                                  else ", but NOT over the dispersed vehicles.")
+
+
+def _dispersed_md(res, req):
+    dv = res.dispersed
+    if req.dispersions is None:
+        return []
+    out = ["", "## Dispersed vehicles", "",
+           f"Dispersion file `{req.dispersions.path}`."]
+    if dv is None:
+        return out + ["Not evaluated: the nominal design is not verified at every time.", ""]
+    r = dv.result
+    out += [f"{r.values.shape[0]} samples ({dv.n} physical) x {r.times.size} times, margin "
+            "goals of the requirements at every time (gain bands and crossovers: nominal "
+            f"only).  **{dv.k} samples fail**; the goals hold with probability "
+            f"{dv.probability:g} at confidence {dv.confidence:g}: "
+            f"**{'yes' if dv.met else 'no'}** (order statistics, Hanson & Beard 2010).", ""]
+    if res.dispersed_design:
+        out += ["Dispersed vehicles that joined the design set:", "",
+                "| sample | its worst time [s] | design point [s] |", "|---|---|---|"]
+        out += [f"| {s} | {t:g} | {td:g} |" for s, t, td in res.dispersed_design]
+        out.append("")
+    if dv.k:
+        out += ["Worst failing samples:", "", "| sample | t [s] | binding | deficit |",
+                "|---|---|---|---|"]
+        for s, k in dv.worst(5):
+            key = max(dv.deficits, key=lambda q: dv.deficits[q][s, k] / SCALES[q])
+            out.append(f"| {s} | {r.times[k]:g} | {key} | "
+                       f"{deficit_text(key, float(dv.deficits[key][s, k]))} |")
+        out.append("")
+    return out
 
 
 def _span(t):
@@ -251,6 +296,11 @@ def _run(args) -> int:
         print(f"tune {req.name} on {vehicle.name}: verified at every trajectory time with "
               f"{res.design_times.size} design points in {res.elapsed_s:.0f} s; wrote {files}")
         return 0
+    if not np.any(~v.ok):
+        print(f"tune {req.name} on {vehicle.name}: verified at every nominal trajectory time "
+              f"but NOT over the dispersed vehicles ({res.stop_reason.lstrip('; ')}); best "
+              f"design written: {files}")
+        return 1
     print(f"tune {req.name} on {vehicle.name}: NOT verified at {int((~v.ok).sum())} of "
           f"{len(v.stack)} times ({res.stop_reason}); binding {deficit_text(name, amount)} at "
           f"{where}; best design written: {files}")

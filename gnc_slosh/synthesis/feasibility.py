@@ -106,7 +106,7 @@ def minimise_violation(constraints: LoopConstraints, plants: Sequence[control.St
                        starts: Sequence[np.ndarray], *, nmeas: int = 2, ncon: int = 1,
                        bounds: tuple[np.ndarray, np.ndarray] | None = None,
                        max_iter: int = 300, sharpness: Sequence[float] = _SHARPNESS,
-                       refine: int = 4) -> FeasibilityResult:
+                       refine: int = 4, stop_at: float | None = 0.0) -> FeasibilityResult:
     """Phase 1: minimise the largest loop-constraint violation over stabilising parameters.
 
     Parameters
@@ -131,6 +131,9 @@ def minimise_violation(constraints: LoopConstraints, plants: Sequence[control.St
         Exchange rounds (:meth:`LoopConstraints.refine`): while the result meets the constraints
         on the grid but violates them between its points, those frequencies join the grid
         (``constraints`` is changed in place) and the last stage is solved again.
+    stop_at : float or None
+        Stop at the first start whose result has :math:`\\max_i v_i \\le` ``stop_at``
+        (None: try every start).
 
     Returns
     -------
@@ -198,6 +201,8 @@ def minimise_violation(constraints: LoopConstraints, plants: Sequence[control.St
         w = constraints.worst(th)   # both on the current (possibly refined) grid
         if best is None or w < constraints.worst(best[1]):
             best = (w, th.copy(), k)
+        if stop_at is not None and w <= stop_at:
+            break
     if best is None:   # no stabilising start: report the first one as it is
         th = starts[0]
         a = spectral_abscissa(parts, block, th)

@@ -202,10 +202,8 @@ class LoopConstraints:
             Number of frequencies added (0: no violation between the grid points).
         """
         Ak = self.block.matrices(np.asarray(theta, float))[0]
-        lam = [np.linalg.eigvals(A) for A, _, _, _ in self._plants]
-        if Ak.size:
-            lam.append(np.linalg.eigvals(Ak))
-        lam = np.concatenate(lam)
+        mats = [A for A, _, _, _ in self._plants] + ([Ak] if Ak.size else [])
+        lam = np.concatenate([np.linalg.eigvals(A) for A in mats])
         lo, hi = float(self.omega[0]), float(self.omega[-1])
         parts = [np.geomspace(lo, hi, n_base)]
         wn = np.abs(lam)
