@@ -49,6 +49,9 @@ UNITS = {"stability": "", "gain_margin_upper": "dB", "gain_margin_lower": "dB",
          "crossover": "decades", "gain_band": "dB"}
 #: Auto refinement stops after this many verifications without progress.
 _STALL = 3
+#: Auto refinement adds at most this many design points per verification (one per run of
+#: consecutive failing times).
+_BATCH = 4
 
 
 @dataclass(frozen=True, eq=False)
@@ -322,6 +325,31 @@ class _Designer:
         return closed_loop_norm(plants, self.block, theta)
 
 
+def _refinement_times(traj, v, designs, batch):
+    """New design times: in each run of consecutive failing trajectory times (between two
+    design points), its worst time (scaled deficits capped at 10: among unstable times, or
+    equally bad ones, the one farthest from the design points, which bisects the span); the
+    ``batch`` worst runs, worst first."""
+    bad = np.flatnonzero(~v.ok)
+    if bad.size == 0:
+        return []
+    known = np.array(sorted(designs))
+    dist = np.min(np.abs(traj[bad, None] - known[None]), axis=1)
+    score = np.minimum(v.normalised()[bad], 10.0)
+    # a run ends at a gap in the failing indices or at a design point
+    cut = np.searchsorted(known, traj[bad], side="right")
+    run = np.cumsum(np.r_[0, (np.diff(bad) > 1) | (np.diff(cut) != 0)])
+    picks = []
+    for r in np.unique(run):
+        sel = np.flatnonzero(run == r)
+        order = sel[np.lexsort((-dist[sel], -score[sel]))]
+        for j in order:
+            if float(traj[bad[j]]) not in designs:
+                picks.append((-score[j], -dist[j], float(traj[bad[j]])))
+                break
+    return [t for *_, t in sorted(picks)[:batch]]
+
+
 def _controller(req, designs):
     t = np.array(sorted(designs))
     th = np.array([designs[k][0] for k in t])
@@ -379,7 +407,10 @@ def tune(vehicle, req, *, time_limit=None, progress=None) -> TuneResult:
             i = ordered.index(t)
             nb = ordered[max(i - 1, 0):i] + ordered[i + 1:i + 2]
             warm = designs[min(designs, key=lambda s: abs(s - t))][0] if designs else None
-            say(f"design at t = {t:g} s ({len(designs) + 1} points)")
+            last = "" if not history else (
+                f"; {history[-1]['failing']} failing, {history[-1]['binding']} at "
+                f"{history[-1]['binding_time']:g} s")
+            say(f"design at t = {t:g} s ({len(designs) + 1} points{last})")
             designs[t] = designer.design(t, nb, warm)
         pending = []
         ctrl = _controller(req, designs)
@@ -407,18 +438,13 @@ def tune(vehicle, req, *, time_limit=None, progress=None) -> TuneResult:
             reason = f"max_points = {opt.max_points} design points reached"
             break
         if stall >= _STALL:
-            reason = f"no progress over {_STALL} added design points"
+            reason = f"no progress over {_STALL} refinements"
             break
-        # worst failing time first (scaled deficits capped at 10: among unstable times, or
-        # equally bad ones, the one farthest from the design points, which bisects the span)
-        bad = np.flatnonzero(~v.ok)
-        dist = np.min(np.abs(traj[bad, None] - np.array(sorted(designs))[None]), axis=1)
-        order = bad[np.lexsort((-dist, -np.minimum(v.normalised()[bad], 10.0)))]
-        new = [float(traj[j]) for j in order if float(traj[j]) not in designs]
+        new = _refinement_times(traj, v, designs, _BATCH)
         if not new:
             reason = "every failing time is already a design point"
             break
-        pending = [new[0]]
+        pending = new[:max(1, opt.max_points - len(designs))]
     score, ctrl, v, designs = best
     dispersed, joined = None, []
     if req.dispersions is not None and score[0] == 0:

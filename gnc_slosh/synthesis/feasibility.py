@@ -193,7 +193,9 @@ def minimise_violation(constraints: LoopConstraints, plants: Sequence[control.St
     for k, th in enumerate(starts):
         if not stable(th):
             continue
-        th = solve(th, sharpness)
+        if not (stop_at is not None and constraints.worst(th) <= stop_at
+                and constraints.refine(th) == 0):   # (a feasible start is taken as it is)
+            th = solve(th, sharpness)
         for _ in range(refine):   # exchange: violations between grid points join the grid
             if constraints.worst(th) > 0 or constraints.refine(th) == 0:
                 break
