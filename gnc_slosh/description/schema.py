@@ -316,7 +316,8 @@ _SECTIONS = [
     )),
     Section("requirements.design", "[design]", "Design points and options.", (
         _k("times", "'auto' or list of numbers", "s", "auto",
-           "'auto' or an increasing list of times", "Design times; 'auto' adds the worst failing time of each verification."),
+           "'auto' or an increasing list of times", "Design times; 'auto' adds the worst time "
+           "of each run of failing times (up to 4 per verification)."),
         _k("initial_points", _I, "-", "3", "2 to 50", "Evenly spaced start points (auto)."),
         _k("max_points", _I, "-", "20", ">= 1, <= 200", "Most design points (auto)."),
         _k("time_limit", _N, "s", "1800", "> 0", "Wall-clock limit of the run."),

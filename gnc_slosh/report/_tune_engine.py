@@ -1,5 +1,5 @@
 r"""The design iteration of ``gnc-slosh tune``: design at design points, verify along the whole
-trajectory, add the worst failing time, repeat.
+trajectory, add the worst time of each run of failing times, repeat.
 
 Design (:func:`gnc_slosh.synthesis.schedule.design_point`): at each design time, the
 structured H-infinity problem of :mod:`gnc_slosh.synthesis.schedule` (disk-margin and

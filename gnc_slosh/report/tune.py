@@ -4,8 +4,8 @@
 a structured, gain-scheduled attitude controller for the requirements file
 (:mod:`gnc_slosh.description.requirements`) at a set of design times, verifies it at every
 trajectory time with the margins engine of ``gnc-slosh margins`` and, with ``times =
-"auto"``, adds the worst failing time as a design point until the verification holds, the
-time limit or ``max_points`` is reached (:mod:`gnc_slosh.report._tune_engine`).  It writes
+"auto"``, adds the worst time of each run of failing times as a design point until the
+verification holds, the time limit or ``max_points`` is reached (:mod:`gnc_slosh.report._tune_engine`).  It writes
 
 * ``DIR/controller.toml``: the best controller found, read unchanged by ``gnc-slosh margins``;
 * ``DIR/report.md``: requirements, design points, achieved margins at every trajectory time,
@@ -318,7 +318,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "tune", help="design a scheduled structured H-infinity attitude controller for a "
         "requirements file, verify it at every trajectory time (exit 1 if it fails)",
-        description="Design at design points (auto: add the worst failing time), verify "
+        description="Design at design points (auto: add the worst failing times), verify "
                     "along the whole trajectory, write controller.toml (read by gnc-slosh "
                     "margins) and report.md.")
     p.add_argument("vehicle", help="vehicle TOML file or bundled vehicle name")
