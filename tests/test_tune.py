@@ -253,9 +253,11 @@ justification = "test fixture: a wide inertia range, so that the control authori
 def test_tune_with_dispersions_verifies_the_samples_like_gnc_slosh_dispersions(tmp_path, capsys):
     """With a [dispersions] table, the samples are verified once the nominal design holds:
     the tune's failing-sample count equals an independent recount from the margins of
-    ``run_dispersions`` on the written controller (against the same 6 dB / 30 deg goals), the
-    worst failing samples join the design set at their worst times, and the exit code follows
-    the order-statistics verdict (0 only when it holds)."""
+    ``run_dispersions`` on the written controller (against the same 6 dB / 30 deg goals, over
+    the physical samples), the design kept is the best dispersed round, every dispersed vehicle
+    listed as joined belongs to a kept design point, and the exit code follows the
+    order-statistics verdict (1 here: it fails)."""
+    import re
     from gnc_slosh.description import load_vehicle
     from gnc_slosh.dispersions import load_dispersions, run_dispersions
     req = _req(tmp_path, times="[0.0, 20.0]")
@@ -266,7 +268,7 @@ def test_tune_with_dispersions_verifies_the_samples_like_gnc_slosh_dispersions(t
     code = main(["tune", str(tmp_path / "tiny.toml"), "--requirements", str(req),
                  "--out", str(out), "--quiet"])
     text = (out / "report.md").read_text()
-    assert "## Dispersed vehicles" in text and "joined the design set" in text
+    assert "## Dispersed vehicles" in text
     ctrl = load_controller(out / "controller.toml")
     res = run_dispersions(load_vehicle(tmp_path / "tiny.toml"), ctrl,
                           load_dispersions(tmp_path / "disp.toml"), n_workers=0)
@@ -275,10 +277,15 @@ def test_tune_with_dispersions_verifies_the_samples_like_gnc_slosh_dispersions(t
         ok = st & (20 * np.log10(res.gain_margin_upper) >= 6.0) \
             & (20 * np.log10(res.gain_margin_lower) <= -6.0) \
             & (np.degrees(res.phase_margin) >= 30.0)
-    k = int((~ok.all(axis=1)).sum())
+    k = int((~ok.all(axis=1) & res.valid).sum())
     assert f"**{k} samples fail**" in text
+    rounds = [int(m) for m in re.findall(r"dispersed: (\d+) of 12 samples fail \|", text)]
+    assert len(rounds) == 2 and k == min(rounds)
+    for td in re.findall(r"^\| \d+ \| [\d.]+ \| ([\d.]+) \|$", text, re.M):
+        assert float(td) in ctrl.gains.time.tolist()
     assert k > 0 and code == 1   # a 16x authority range cannot hold 6 dB everywhere with a PD
     assert "NOT over the dispersed vehicles" in capsys.readouterr().out
+    assert "over the dispersed vehicles: NO" in (out / "controller.toml").read_text()
 
 
 @pytest.mark.filterwarnings("ignore::UserWarning")
@@ -291,3 +298,81 @@ def test_tune_with_narrow_dispersions_exits_0(tmp_path):
     assert main(["tune", str(tmp_path / "tiny.toml"), "--requirements", str(req),
                  "--out", str(out), "--quiet"]) == 0
     assert "**0 samples fail**" in (out / "report.md").read_text()
+
+
+class _FakeVerification:
+    def __init__(self, ok, score):
+        self.ok, self._score = np.asarray(ok), np.asarray(score, float)
+
+    def normalised(self):
+        return self._score
+
+
+def test_refinement_adds_the_worst_time_of_each_failing_run():
+    """Failing times 1-7 and 9 with design points 0, 5, 10: the runs are {1, 2, 3, 4} (worst
+    2), {5, 6, 7} (cut at the design point 5, which is skipped although it scores worst: 6)
+    and {9} (cut by the gap); the worst run first, at most ``batch``."""
+    from gnc_slosh.report._tune_engine import _refinement_times
+    traj = np.arange(11.0)
+    ok = np.ones(11, bool)
+    ok[[1, 2, 3, 4, 5, 6, 7, 9]] = False
+    score = np.zeros(11)
+    score[[1, 2, 3, 4, 5, 6, 7, 9]] = [1.0, 3.0, 2.0, 0.2, 9.0, 5.0, 1.0, 0.5]
+    designs = {0.0: None, 5.0: None, 10.0: None}
+    v = _FakeVerification(ok, score)
+    assert _refinement_times(traj, v, designs, 10) == [6.0, 2.0, 9.0]
+    assert _refinement_times(traj, v, designs, 2) == [6.0, 2.0]
+    assert _refinement_times(traj, _FakeVerification(np.ones(11, bool), score), designs, 4) == []
+
+
+def test_constraint_refinement_finds_what_a_coarse_grid_misses():
+    """A 60-point grid (plus the band's 60) misses the peak of the lightly damped bending
+    resonance of the expendable loop (PD at t = 70 s); refine() adds the violated local maxima, after which the grid's
+    worst violation is within 1 % of that on a 200,000-point log grid (same loop), and a
+    second refine() of the same design adds nothing new above the dense maximum."""
+    from gnc_slosh.description import load_vehicle
+    from gnc_slosh.description.bundled import bundled_path
+    from gnc_slosh.models.stack import pitch_plane_models
+    from gnc_slosh.properties import frozen_time_properties
+    from gnc_slosh.synthesis.schedule import initial_pd
+    v = load_vehicle(bundled_path("expendable", "vehicle"))
+    m = pitch_plane_models(frozen_time_properties(v, np.array([70.0]))).at(0)
+    th = initial_pd(m, omega_n=1.0, sections=0)
+    kw = dict(actuator=(70.0, 0.7), delay=0.02, gain_bands=((15.0, 300.0, -3.0),))
+    coarse = LoopConstraints([m], attitude_block(0), omega=np.geomspace(1e-2, 1e3, 60), **kw)
+    dense = LoopConstraints([m], attitude_block(0), omega=np.geomspace(1e-2, 1e3, 200_000),
+                            **kw)
+    assert np.max(coarse.pointwise(th)) == coarse.worst(th)
+    before, truth = coarse.worst(th), dense.worst(th)
+    assert before < 0.7 * truth
+    assert coarse.refine(th) > 0
+    assert coarse.worst(th) == pytest.approx(truth, rel=1e-2)
+    coarse.refine(th)
+    assert coarse.worst(th) <= truth * (1 + 1e-2)
+
+
+@pytest.mark.parametrize("table, field", [
+    ('[dispersions]\nfile = "nope"\n', "dispersions.file"),
+    ('[dispersions]\nfile = "sub/none.toml"\n', "dispersions.file"),
+    ('[dispersions]\nfile = "expendable_dispersions"\nrounds = 11\n', "dispersions.rounds"),
+    ('[dispersions]\nfile = "expendable_dispersions"\ndesign_samples = -1\n',
+     "dispersions.design_samples"),
+    ('[dispersions]\nrounds = 1\n', "dispersions.file"),
+])
+def test_dispersions_table_errors_name_file_and_field(tmp_path, table, field):
+    p = tmp_path / "req.toml"
+    p.write_text("[hardware]\nactuator_omega = 40.0\n" + table)
+    with pytest.raises(InputError) as e:
+        load_requirements(p)
+    assert "req.toml" in str(e.value) and field in str(e.value), str(e.value)
+
+
+def test_dispersions_file_resolves_next_to_the_requirements_or_bundled(tmp_path, monkeypatch):
+    (tmp_path / "d.toml").write_text(DISP.format(lo=0.9, hi=1.1))
+    p = tmp_path / "req.toml"
+    p.write_text('[hardware]\nactuator_omega = 40.0\n[dispersions]\nfile = "d.toml"\n')
+    monkeypatch.chdir("/")
+    assert load_requirements(p).dispersions.path == tmp_path / "d.toml"
+    p.write_text('[hardware]\nactuator_omega = 40.0\n[dispersions]\n'
+                 'file = "expendable_dispersions"\n')
+    assert load_requirements(p).dispersions.path.name == "expendable_dispersions.toml"

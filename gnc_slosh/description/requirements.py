@@ -50,7 +50,7 @@ import numpy as np
 
 from .._compare import ArrayEq
 from ..errors import InputError
-from .bundled import resolve
+from .bundled import bundled_path
 from ._fields import Check, FrozenDict, Table, freeze, read_toml, set_fields
 from .schema import keys
 
@@ -125,9 +125,17 @@ class GainBand:
 
 @dataclass(frozen=True)
 class DispersionOptions:
-    """Dispersed vehicles in the tune run: the dispersion file ``path``, the worst failing
-    samples added to the design set per round (``design_samples``) and the number of such
-    rounds (``rounds``)."""
+    """Dispersed vehicles in the tune run (see the schema section ``requirements.dispersions``).
+
+    Attributes
+    ----------
+    path : pathlib.Path
+        The dispersion file.
+    design_samples : int
+        Worst failing samples added to the design set per round.
+    rounds : int
+        Design rounds with dispersed samples.
+    """
 
     path: Path
     design_samples: int = 2
@@ -293,16 +301,21 @@ def _crossover(tab: Table):
 
 
 def _dispersions(tab: Table, source: str) -> DispersionOptions:
-    """The ``[dispersions]`` table, its file resolved next to the requirements file, else as a
-    bundled name."""
+    """The ``[dispersions]`` table; its file is a path relative to the requirements file's
+    folder, else (a plain name) a bundled dispersion file."""
     tab.check_keys(keys("requirements.dispersions"))
     name = tab.string("file", tab.get("file"))
     here = Path(source).parent / name
-    try:
-        path = here if here.is_file() else resolve(name, "dispersions")
-    except InputError as exc:   # the bundled lookup failed: name this file and field
-        tab.fail("file", name, f"is neither a file next to {Path(source).name} nor a bundled "
-                 f"dispersion file ({exc})")
+    if here.is_file():
+        path = here
+    elif Path(name).name == name:
+        try:
+            path = bundled_path(name, "dispersions")
+        except InputError as exc:
+            tab.fail("file", name, f"is neither a file next to {Path(source).name} nor a "
+                     f"bundled dispersion file ({exc.reason})")
+    else:
+        tab.fail("file", name, f"no such file (relative to {Path(source).parent})")
     opts = {k: tab.get(k) for k in ("design_samples", "rounds") if tab.has(k)}
     return tab.build(DispersionOptions, None, path=path, **opts)
 

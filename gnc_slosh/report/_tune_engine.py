@@ -7,12 +7,19 @@ complementary-sensitivity objective) over the point and the points halfway to it
 neighbouring design times, with the requirements as hard constraints
 (:class:`gnc_slosh.synthesis.loopshape.LoopConstraints`: the Nichols exclusion region, the
 gain-stabilised bands and the crossover range, tightened by the design margins); the penalty
-factor grows tenfold (at most twice) while a constraint is still violated on the grid.
+factor grows tenfold (at most twice) while a constraint is still violated on the grid or
+between its points (:meth:`~gnc_slosh.synthesis.loopshape.LoopConstraints.refine`).  With
+gain-stabilised bands, or when that design misses the constraints, a phase-1 search
+(:func:`gnc_slosh.synthesis.feasibility.minimise_violation`, from the nearest design and from
+notched PD starts, :func:`gnc_slosh.synthesis.schedule.initial_notched`) finds a stabilising
+controller that meets them first; it starts the design, and is kept when the design leaves
+the feasible set.
 
 Verification (:func:`verify`): the scheduled controller (gains and sections interpolated
 linearly in time) on the stacked model of every trajectory time, margins by the engine of
 ``gnc-slosh margins`` (:func:`gnc_slosh.analysis.loop.controller_margins`, exact delay), gain
-bands and crossovers from its refined-grid responses.
+bands and crossovers from its refined-grid responses.  With a ``[dispersions]`` table, the
+dispersed samples are verified too (:mod:`gnc_slosh.report._tune_dispersed`).
 """
 
 from __future__ import annotations
@@ -21,13 +28,14 @@ import math
 import time
 import warnings
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..analysis.loop import controller_margins
 from ..analysis.margins import MarginStack, point_response
 from ..description.controller import Controller
-from ..errors import SolverError
+from ..errors import InputError, SolverError
 from ..models.stack import pitch_plane_models
 from ..properties import frozen_time_properties
 from ..synthesis.loopshape import LoopConstraints, NicholsRegion
@@ -36,6 +44,9 @@ from ..synthesis.schedule import (attitude_block, attitude_design_plant, design_
                                   initial_notched, initial_pd, scheduled_controller,
                                   section_bounds)
 from ..synthesis.weights import complementary_weight
+
+if TYPE_CHECKING:
+    from ._tune_dispersed import DispersedVerification
 
 __all__ = ["Verification", "TuneResult", "verify", "tune"]
 
@@ -186,7 +197,9 @@ class TuneResult:
         Largest normalised loop-constraint violation on the design grid of each design point
         (<= 0: the hard constraints hold there).
     history : list of dict
-        One entry per verification: design times, failing times, binding requirement.
+        One entry per verification: design times, failing times, binding requirement (and
+        for a dispersed verification, ``dispersed_failing`` and ``dispersed_samples``
+        instead of the binding requirement).
     ok : bool
         Verification holds at every time (and, with a dispersion file, its verdict holds).
     stop_reason : str
@@ -207,7 +220,7 @@ class TuneResult:
     ok: bool
     stop_reason: str
     elapsed_s: float
-    dispersed: object = None
+    dispersed: DispersedVerification | None = None
     dispersed_design: tuple = ()
 
 
@@ -265,9 +278,14 @@ class _Designer:
                     r2 = self._hinf(models, [feasible.theta], lc, kw)
                     if r2 is not None and (r is None or lc.worst(r2.theta) < lc.worst(r.theta)):
                         r = r2
-            if feasible.stable and feasible.worst <= 0 and (r is None or lc.worst(r.theta) > 0):
-                # the H-infinity polish left the feasible set: keep the phase-1 design
-                return feasible.theta, self._gamma(models, feasible.theta, kw), feasible.worst
+            if feasible.stable and (r is None or lc.worst(r.theta) > 0):
+                # the grid may have been refined since phase 1 ended: judge both on it now
+                w = lc.worst(feasible.theta)
+                if r is None or (w <= 0 and lc.refine(feasible.theta) == 0
+                                 and lc.worst(feasible.theta) <= 0):
+                    # no H-infinity design, or it left the feasible set: keep phase 1's
+                    return (feasible.theta, self._gamma(models, feasible.theta, kw),
+                            lc.worst(feasible.theta))
         if r is None:   # no start stabilises: keep the first one, verification reports it
             return starts[0], np.inf, lc.worst(starts[0])
         return r.theta, r.gamma, lc.worst(r.theta)
@@ -280,7 +298,8 @@ class _Designer:
             return []
         lowest = min(a for a, _ in bands)
         return [initial_notched(model, bands, omega_n=f * opt.omega_n,
-                                omega_lowpass=g * lowest, sections=self.sections)
+                                omega_lowpass=g * lowest, sections=self.sections,
+                                omega_max=self.req.structure.omega_max)
                 for f in (0.5, 0.8, 1.2) for g in (0.5, 0.9)]
 
     def _phase1(self, lc, models, starts):
@@ -306,6 +325,7 @@ class _Designer:
                     continue
             if r is None:
                 return None
+            weight = lc.weight
             for _ in range(2):   # exact penalty: raise the factor while a constraint is violated
                 if lc.worst(r.theta) <= 0 and lc.refine(r.theta) == 0:
                     break   # (also between the grid points)
@@ -314,7 +334,7 @@ class _Designer:
                     r = design_point(models, r.theta, starts=1, penalty=lc, **kw)
                 except SolverError:   # keep the last design
                     break
-            lc.weight = 10.0
+            lc.weight = weight
         return r
 
     def _gamma(self, models, theta, kw):
@@ -397,9 +417,11 @@ def tune(vehicle, req, *, time_limit=None, progress=None) -> TuneResult:
             raise InputError(req.source, "design.times", [pending[0], pending[-1]],
                              f"must cover the trajectory [{t0:g}, {t1:g}] s (gains are "
                              "never extrapolated)")
+    spec = None if req.dispersions is None else _load_spec(req)
     designer = _Designer(vehicle, req)
     designs: dict[float, tuple] = {}
-    history, best, stall, reason = [], None, 0, ""
+    history: list[dict] = []
+    best, stall, reason = None, 0, ""
     while True:
         final = set(designs) | set(pending)
         for t in sorted(pending):   # the time limit is checked between verifications
@@ -447,9 +469,9 @@ def tune(vehicle, req, *, time_limit=None, progress=None) -> TuneResult:
         pending = new[:max(1, opt.max_points - len(designs))]
     score, ctrl, v, designs = best
     dispersed, joined = None, []
-    if req.dispersions is not None and score[0] == 0:
+    if spec is not None and score[0] == 0:
         ctrl, v, designs, dispersed, joined, note = _dispersed_rounds(
-            vehicle, req, designer, designs, ctrl, v, say,
+            vehicle, req, spec, designer, designs, ctrl, v, say,
             deadline=t_start + limit, history=history, t_start=t_start)
         reason += note
     t = np.array(sorted(designs))
@@ -462,60 +484,83 @@ def tune(vehicle, req, *, time_limit=None, progress=None) -> TuneResult:
                       dispersed_design=tuple(joined))
 
 
-def _dispersed_rounds(vehicle, req, designer, designs, ctrl, v, say, *, deadline, history,
-                      t_start):
+def _load_spec(req):
+    """The requirements' dispersion file, read before any design (errors name the
+    requirements file and ``dispersions.file``)."""
+    from ..dispersions import load_dispersions
+
+    try:
+        return load_dispersions(req.dispersions.path)
+    except InputError as exc:
+        raise InputError(req.source, "dispersions.file", str(req.dispersions.path),
+                         f"the dispersion file is not valid: {exc}") from None
+
+
+def _dispersed_rounds(vehicle, req, spec, designer, designs, ctrl, v, say, *, deadline,
+                      history, t_start):
     """Verify over the dispersion file's samples; while the verdict fails, the worst failing
     samples (at their worst times) join the design point nearest that time, which is designed
-    again; a redesign is kept only when the nominal verification still holds at every time."""
-    from ..dispersions import load_dispersions, sample_values
+    again; a redesign is kept only when the nominal verification still holds at every time.
+    Returns the best consistent (controller, verification, designs, dispersed verification,
+    joined samples) seen: the verdict first, then the fewest failing samples."""
+    from ..dispersions import sample_values
     from ._tune_dispersed import sample_model, verify_dispersed
 
     opt = req.dispersions
-    spec = load_dispersions(opt.path)
     values = sample_values(spec)
     traj = np.asarray(vehicle.trajectory.t, float)
     extra: dict[float, list] = {}
     joined: list[tuple[int, float, float]] = []
-    note = ""
+    best, note = None, ""
     for rnd in range(opt.rounds + 1):
         say(f"dispersed verification ({spec.samples} samples x {traj.size} times)")
         dv = verify_dispersed(vehicle, ctrl, req, spec)
         history.append({"design_times": sorted(designs), "failing": 0,
                         "dispersed_failing": dv.k, "dispersed_samples": dv.n,
                         "elapsed_s": time.perf_counter() - t_start})
+        if best is None or (dv.met, -dv.k) > (best[3].met, -best[3].k):
+            best = (ctrl, v, dict(designs), dv, list(joined))
         if dv.met:
-            return ctrl, v, designs, dv, joined, f"; dispersed: {dv.k} of {dv.n} samples fail, " \
-                f"the {spec.probability:g} / {spec.confidence:g} verdict holds"
-        note = f"; dispersed: {dv.k} of {dv.n} samples fail, the {spec.probability:g} / " \
-            f"{spec.confidence:g} verdict does not hold"
+            break
         worst = dv.worst(opt.design_samples)
         if rnd == opt.rounds or not worst:
             break
         if time.perf_counter() > deadline:
-            note += " (time limit reached)"
+            note = " (time limit reached)"
             break
-        touched = set()
-        for s, k in worst:
+        trial_extra = {td: list(ms) for td, ms in extra.items()}
+        added = []
+        for smp, k in worst:
             td = min(designs, key=lambda d: abs(d - traj[k]))
-            extra.setdefault(td, []).append(sample_model(vehicle, ctrl, spec, values[s], k))
-            joined.append((s, float(traj[k]), td))
-            touched.add(td)
+            trial_extra.setdefault(td, []).append(sample_model(vehicle, ctrl, spec, values[smp],
+                                                               k))
+            added.append((smp, float(traj[k]), td))
         trial = dict(designs)
         ordered = sorted(trial)
-        for td in sorted(touched):
+        for td in sorted({a[2] for a in added}):
             i = ordered.index(td)
             nb = ordered[max(i - 1, 0):i] + ordered[i + 1:i + 2]
-            say(f"design at t = {td:g} s with {len(extra[td])} dispersed vehicle(s)")
-            trial[td] = designer.design(td, nb, designs[td][0], extra=extra[td])
+            say(f"design at t = {td:g} s with {len(trial_extra[td])} dispersed vehicle(s)")
+            trial[td] = designer.design(td, nb, designs[td][0], extra=trial_extra[td])
         ctrl2 = _controller(req, trial)
         v2 = verify(vehicle, ctrl2, req)
         if np.any(~v2.ok):
             name, k, amount = v2.binding()
-            note += (f"; the design with dispersed vehicles fails the nominal verification "
-                     f"({deficit_text(name, amount)} at t = {traj[k]:g} s): kept the nominal one")
+            history.append({"design_times": sorted(trial), "failing": int((~v2.ok).sum()),
+                            "binding": name, "binding_time": float(traj[k]), "deficit": amount,
+                            "elapsed_s": time.perf_counter() - t_start})
+            note = (f"; the design with dispersed vehicles {[a[0] for a in added]} fails the "
+                    f"nominal verification ({deficit_text(name, amount)} at t = {traj[k]:g} "
+                    "s): not kept")
             break
-        designs, ctrl, v = trial, ctrl2, v2
-    return ctrl, v, designs, dv, joined, note
+        designs, ctrl, v, extra = trial, ctrl2, v2, trial_extra
+        joined += added
+    assert best is not None   # the loop runs at least once
+    ctrl, v, designs, dv, joined = best
+    verdict = "holds" if dv.met else "does not hold"
+    return ctrl, v, designs, dv, joined, (
+        f"; dispersed: {dv.k} of {dv.n} samples fail, the {spec.probability:g} / "
+        f"{spec.confidence:g} verdict {verdict}{note}")
 
 
 def deficit_text(name, amount) -> str:

@@ -5,7 +5,8 @@ a structured, gain-scheduled attitude controller for the requirements file
 (:mod:`gnc_slosh.description.requirements`) at a set of design times, verifies it at every
 trajectory time with the margins engine of ``gnc-slosh margins`` and, with ``times =
 "auto"``, adds the worst time of each run of failing times as a design point until the
-verification holds, the time limit or ``max_points`` is reached (:mod:`gnc_slosh.report._tune_engine`).  It writes
+verification holds, the time limit or ``max_points`` is reached
+(:mod:`gnc_slosh.report._tune_engine`).  It writes
 
 * ``DIR/controller.toml``: the best controller found, read unchanged by ``gnc-slosh margins``;
 * ``DIR/report.md``: requirements, design points, achieved margins at every trajectory time,
@@ -173,8 +174,9 @@ def _markdown(res, vehicle, req) -> str:
                    f"{h['binding_time']:g} | {_f(h['deficit'])} |")
     out += _dispersed_md(res, req)
     out += ["", "## Failures", ""]
-    if res.ok:
-        out += ["None.", ""]
+    if not np.any(~v.ok):
+        out += ["None at the nominal trajectory times." + (
+            "" if res.ok else "  Over the dispersed vehicles: see above."), ""]
     else:
         for key, d in v.deficits.items():
             bad = d > 0
@@ -256,7 +258,11 @@ def write_tune_report(res: TuneResult, vehicle: Vehicle, req: TuneRequirements,
     """
     header = [f"Scheduled attitude controller designed by gnc-slosh tune ({__version__})",
               f"for {vehicle.source} with the requirements {req.source};",
-              "verified at every trajectory time: " + ("yes" if res.ok else "NO, see report.md"),
+              "verified at every trajectory time: " + (
+                  "yes" if not np.any(~res.verification.ok) else "NO, see report.md"),
+              *(["over the dispersed vehicles: " + ("yes" if res.dispersed.met else
+                                                   "NO, see report.md")]
+                if res.dispersed is not None else []),
               f"design times (s): {res.design_times.tolist()}",
               f"design-point gammas: {np.round(res.gammas, 4).tolist()}"]
     with ReportFiles(out_dir) as files:

@@ -54,7 +54,7 @@ class FeasibilityResult(ArrayEq):
     Attributes
     ----------
     theta : ndarray
-        Best parameters found (the start with the smallest violation if none stabilises).
+        Best parameters found (the first start, clipped to the bounds, if none stabilises).
     worst : float
         Largest normalised violation at ``theta`` (<= 0: every constraint holds on the grid).
     abscissa : float
@@ -147,8 +147,9 @@ def minimise_violation(constraints: LoopConstraints, plants: Sequence[control.St
     Notes
     -----
     Minimises :math:`s_\\beta(\\theta)` of the module docstring (Boyd & Vandenberghe 2004,
-    Sec. 11.4.1, phase I by the maximum infeasibility) with a stability barrier; the result is
-    the stage-end point with the smallest exact :math:`\\max_i v_i` among the stable ones.
+    Sec. 11.4.1, phase I by the maximum infeasibility) with a stability barrier; each start
+    ends at its last stable stage-end point, and the result is the start whose end point has
+    the smallest exact :math:`\\max_i v_i` on the (refined) grid.
     """
     block = constraints.block
     starts = [np.asarray(s, float).ravel() for s in starts]
@@ -175,11 +176,12 @@ def minimise_violation(constraints: LoopConstraints, plants: Sequence[control.St
                 v, dv = constraints.violations(x, derivative=True)
                 if v.size == 0:
                     return 0.0, np.zeros(x.size)
-                v = np.where(np.isfinite(v), v, _REJECT)
+                finite = np.isfinite(v)
+                v = np.where(finite, v, _REJECT)
                 m = float(v.max())
                 e = np.exp(beta * (v - m))
                 val = m + np.log(e.sum()) / beta
-                grad = np.real(dv) @ e / e.sum()
+                grad = np.where(finite[None], np.nan_to_num(np.real(dv)), 0.0) @ e / e.sum()
                 if not stable(x):
                     return _REJECT, grad
                 return val, grad

@@ -219,6 +219,7 @@ class LoopConstraints:
         check = copy.copy(self)
         check._set_grid(w)
         v = check.pointwise(theta)
+        # local maxima (np.roll wraps the two ends round; they are grid points already)
         bad = (v > 0) & (v >= np.roll(v, 1)) & (v >= np.roll(v, -1))
         new = np.setdiff1d(w[bad], self.omega)
         if new.size:

@@ -285,7 +285,8 @@ def initial_pd(model: control.StateSpace, *, omega_n: float = 2.0, zeta: float =
 
 def initial_notched(model: control.StateSpace, bands: Sequence[tuple[float, float]], *,
                     omega_n: float = 2.0, zeta: float = 0.7, omega_lowpass: float = 10.0,
-                    zeta_notch: float = 1e-3, sections: int = 2) -> np.ndarray:
+                    zeta_notch: float = 1e-3, sections: int = 2,
+                    omega_max: float = 400.0) -> np.ndarray:
     r"""Start parameters of :func:`attitude_block` for gain-stabilised bands: the rigid-body PD of
     :func:`initial_pd`, a notch on each lightly damped mode of ``model`` inside ``bands`` and
     low-pass sections for the rest.
@@ -294,9 +295,9 @@ def initial_notched(model: control.StateSpace, bands: Sequence[tuple[float, floa
     :math:`(s^2 + 2\zeta_n\omega_b s + \omega_b^2)/(s^2 + 1.4\,\omega_b s + \omega_b^2)`,
     of depth :math:`\zeta_n/0.7` at :math:`\omega_b`; a low-pass section has its poles at
     ``omega_lowpass`` (damping 0.5, each further one an octave higher) and its zeros at
-    400 rad/s (the upper frequency bound of :func:`section_bounds`).  At most ``sections - 1``
-    notches are placed when ``sections > 1`` (one section stays a low-pass), the modes with the
-    smallest damping first.
+    0.99 ``omega_max`` (just inside the upper frequency bound of :func:`section_bounds`).
+    At most ``sections - 1`` notches are placed when ``sections > 1`` (one section stays a
+    low-pass), the modes with the smallest damping first.
 
     Parameters
     ----------
@@ -312,6 +313,8 @@ def initial_notched(model: control.StateSpace, bands: Sequence[tuple[float, floa
         Numerator damping of the notches.
     sections : int
         Number of sections (as :func:`attitude_block`).
+    omega_max : float
+        Upper section frequency bound, rad/s (as :func:`section_bounds`).
 
     Returns
     -------
@@ -332,7 +335,8 @@ def initial_notched(model: control.StateSpace, bands: Sequence[tuple[float, floa
     parts = [initial_pd(model, omega_n=omega_n, zeta=zeta, sections=0)]
     parts += [sec.pack(omega_z=w, zeta_z=zeta_notch, omega_p=w, zeta_p=0.7)
               for w in np.sort(modes[:n_notch])]
-    parts += [sec.pack(omega_z=399.0, zeta_z=1.0, omega_p=omega_lowpass * 2.0**i, zeta_p=0.5)
+    parts += [sec.pack(omega_z=0.99 * omega_max, zeta_z=1.0, omega_p=omega_lowpass * 2.0**i,
+                       zeta_p=0.5)
               for i in range(sections - n_notch)]
     return np.concatenate(parts)
 
