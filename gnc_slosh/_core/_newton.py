@@ -1,0 +1,366 @@
+r"""Compiled continuation of eigenvalues of a stack of quadratic pencils by Newton iteration.
+
+For the pencils :math:`\Lambda_i(s) = Q_2 s^2 + Q_1 s + Q_0` at consecutive points ``i`` of a
+trajectory (``(n, m, m)`` real stacks), :func:`follow` refines ``k`` tracked eigenvalues from
+point to point: the eigenpair :math:`(\lambda, v)` solves :math:`\Lambda(\lambda)v = 0` with
+the component :math:`v_c = 1` (``c`` the largest component at the previous point), by Newton's
+method on :math:`(v_{\ne c}, \lambda)`:
+
+.. math::  [\Lambda(\lambda)_{:, j \ne c}\;\; \Lambda'(\lambda)v]\,[\delta v_{\ne c};\,
+           \delta\lambda] = -\Lambda(\lambda)v,
+
+started from the linear extrapolation of the two previous points (Ruhe, *SIAM J. Numer.
+Anal.* 10, 1973, "Algorithms for the nonlinear eigenvalue problem", Sec. 3; quadratic
+convergence at a simple eigenvalue).  The bordered Jacobian also gives the left eigenvector:
+:math:`J^H y = e_c` implies :math:`y^H\Lambda(\lambda) = 0`, :math:`y^H\Lambda'(\lambda)v = 1`,
+so the residue of :math:`e_0^T\Lambda(s)^{-1}f` at :math:`\lambda` is :math:`v_0\,(y^Hf)`
+(Kailath, *Linear Systems*, 1980, Sec. 6.2; no SVD, no other eigenvalue needed).
+
+A block (the points from one anchor to the next) is reported *unsafe* when a step of a
+tracked eigenvalue does not converge in ``MAXIT`` iterations, moves more than ``step``
+(relative), moves more than ``rho`` times its distance to another tracked eigenvalue or its
+conjugate, or comes within ``iso`` (relative) of one (collision, veering; a real eigenvalue
+meets its conjugate), or when the pendulum parts of the eigenvectors (coordinates ``sel``,
+weights ``w``) would not be matched one-to-one to themselves by the greedy
+``1 - MAC + relative distance`` matching of the reference tracking.  The caller then falls back
+to a full eigen-decomposition on that block.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = ["follow", "MAXIT", "TOL"]
+
+#: Newton iterations per point at most.
+MAXIT = 8
+#: Relative size of the last Newton correction (eigenvalue and vector) for convergence: at
+#: quadratic convergence the error after it is of the order of its square.
+TOL = 1e-8
+#: Compile options: cached, IEEE semantics kept except reassociation and contraction.
+_JIT = dict(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc", "contract", "arcp"})
+
+
+@numba.njit(**_JIT)
+def _abs1(x):
+    return abs(x.real) + abs(x.imag)
+
+
+@numba.njit(**_JIT)
+def _lu(J, piv, m):
+    """In-place LU with partial pivoting of the complex (m, m) matrix J; False if singular."""
+    for j in range(m):
+        p, big = j, _abs1(J[j, j])
+        for i in range(j + 1, m):
+            a = _abs1(J[i, j])
+            if a > big:
+                p, big = i, a
+        piv[j] = p
+        if big == 0.0:
+            return False
+        if p != j:
+            for c in range(m):
+                J[j, c], J[p, c] = J[p, c], J[j, c]
+        inv = 1.0 / J[j, j]
+        for i in range(j + 1, m):
+            J[i, j] *= inv
+            l = J[i, j]
+            if l != 0:
+                for c in range(j + 1, m):
+                    J[i, c] -= l * J[j, c]
+    return True
+
+
+@numba.njit(**_JIT)
+def _solve(J, piv, b, m):
+    """Solve (LU) x = b in place (b overwritten by x)."""
+    for j in range(m):
+        p = piv[j]
+        if p != j:
+            b[j], b[p] = b[p], b[j]
+    for i in range(m):
+        acc = b[i]
+        for c in range(i):
+            acc -= J[i, c] * b[c]
+        b[i] = acc
+    for i in range(m - 1, -1, -1):
+        acc = b[i]
+        for c in range(i + 1, m):
+            acc -= J[i, c] * b[c]
+        b[i] = acc / J[i, i]
+
+
+@numba.njit(**_JIT)
+def _solve_h(J, piv, b, m):
+    """Solve (LU)^H y = b in place, for the P L U factors of :func:`_lu`."""
+    for i in range(m):                                  # U^H a = b
+        acc = b[i]
+        for c in range(i):
+            acc -= np.conj(J[c, i]) * b[c]
+        b[i] = acc / np.conj(J[i, i])
+    for i in range(m - 1, -1, -1):                     # L^H y = a
+        acc = b[i]
+        for c in range(i + 1, m):
+            acc -= np.conj(J[c, i]) * b[c]
+        b[i] = acc
+    for j in range(m - 1, -1, -1):                     # undo the row interchanges
+        p = piv[j]
+        if p != j:
+            b[j], b[p] = b[p], b[j]
+
+
+@numba.njit(**_JIT)
+def _pencil(Q2, Q1, Q0, i, lam, L, dL, m):
+    for r in range(m):
+        for c in range(m):
+            L[r, c] = (Q2[i, r, c] * lam + Q1[i, r, c]) * lam + Q0[i, r, c]
+            dL[r, c] = 2.0 * Q2[i, r, c] * lam + Q1[i, r, c]
+
+
+@numba.njit(**_JIT)
+def _newton(Q2, Q1, Q0, i, lam, v, c, L, dL, J, piv, b, m, maxit):
+    """Newton refinement of the eigenpair (lam, v) of point i, v[c] = 1 (v updated in place).
+    Returns (lam, iterations, converged); J holds the LU of the last Jacobian."""
+    for it in range(maxit):
+        _pencil(Q2, Q1, Q0, i, lam, L, dL, m)
+        for r in range(m):
+            acc = 0j
+            acc2 = 0j
+            for q in range(m):
+                acc += L[r, q] * v[q]
+                acc2 += dL[r, q] * v[q]
+            b[r] = -acc
+            for q in range(m):
+                J[r, q] = L[r, q]
+            J[r, c] = acc2
+        if not _lu(J, piv, m):
+            return lam, it + 1, True           # exactly singular: lam is exact
+        _solve(J, piv, b, m)
+        dlam = b[c]
+        big = 0.0
+        vmax = 0.0
+        for r in range(m):
+            if r != c:
+                v[r] += b[r]
+                big = max(big, abs(b[r]))
+            vmax = max(vmax, abs(v[r]))
+        lam += dlam
+        if abs(dlam) <= TOL * abs(lam) and big <= TOL * vmax:
+            return lam, it + 1, True
+    return lam, maxit, False
+
+
+@numba.njit(**_JIT)
+def _start_vector(Q2, Q1, Q0, i, lam, v, L, dL, J, piv, m):
+    """One inverse-iteration step at an (accurate) eigenvalue: v ~ Lambda(lam)^-1 1."""
+    _pencil(Q2, Q1, Q0, i, lam, L, dL, m)
+    for r in range(m):
+        for q in range(m):
+            J[r, q] = L[r, q]
+        v[r] = 1.0 + 0.1 * r + 0j
+    if not _lu(J, piv, m):
+        # an exactly singular factor: shift by a relative eps (the vector is what inverse
+        # iteration is after)
+        nrm = 0.0
+        for r in range(m):
+            for q in range(m):
+                nrm = max(nrm, abs(L[r, q]))
+        for r in range(m):
+            for q in range(m):
+                J[r, q] = L[r, q]
+            J[r, r] += 1e-14 * nrm
+        _lu(J, piv, m)
+    for j in range(m):
+        if J[j, j] == 0:
+            J[j, j] = 1e-300
+    _solve(J, piv, v, m)
+
+
+@numba.njit(**_JIT)
+def _largest(v, m):
+    c = 0
+    for r in range(1, m):
+        if _abs1(v[r]) > _abs1(v[c]):
+            c = r
+    return c
+
+
+@numba.njit(**_JIT)
+def _normalise(v, c, m):
+    s = 1.0 / v[c]
+    for r in range(m):
+        v[r] *= s
+
+
+@numba.njit(**_JIT)
+def _pendulum(v, sel, w, out):
+    """Mass-weighted pendulum part of v, unit norm (the signature of the reference tracking)."""
+    nrm = 0.0
+    for q in range(sel.size):
+        out[q] = v[sel[q]] * w[sel[q]]
+        nrm += out[q].real ** 2 + out[q].imag ** 2
+    nrm = max(math.sqrt(nrm), 1e-300)
+    for q in range(sel.size):
+        out[q] /= nrm
+
+
+@numba.njit(**_JIT)
+def _follow(Q2, Q1, Q0, F, anchors, lam0, w, sel, step, rho, iso, values, residues, arrive,
+            safe, iters):
+    n, m = Q2.shape[0], Q2.shape[1]
+    B, k = lam0.shape
+    na = F.shape[2]
+    ns = sel.size
+    L = np.empty((m, m), np.complex128)
+    dL = np.empty((m, m), np.complex128)
+    J = np.empty((m, m), np.complex128)
+    piv = np.empty(m, np.int64)
+    b = np.empty(m, np.complex128)
+    y = np.empty(m, np.complex128)
+    V = np.empty((k, m), np.complex128)
+    V1 = np.empty((k, m), np.complex128)         # eigenvectors at the previous point
+    V2 = np.empty((k, m), np.complex128)         # and the one before
+    cidx = np.empty(k, np.int64)                 # normalisation component of each
+    lam = np.empty(k, np.complex128)
+    lam1 = np.empty(k, np.complex128)            # previous point
+    lam2 = np.empty(k, np.complex128)            # the one before
+    sig = np.empty((k, ns), np.complex128)
+    sig1 = np.empty((k, ns), np.complex128)
+    for blk in range(B):
+        a0, a1 = anchors[blk], anchors[blk + 1]
+        ok = True
+        for i in range(a0, a1 + 1):
+            for t in range(k):
+                if i == a0:
+                    lam[t] = lam0[blk, t]
+                    _start_vector(Q2, Q1, Q0, i, lam[t], V[t], L, dL, J, piv, m)
+                    cidx[t] = _largest(V[t], m)
+                    _normalise(V[t], cidx[t], m)
+                else:
+                    c = cidx[t]
+                    if 2.0 * _abs1(V1[t, c]) < _abs1(V1[t, _largest(V1[t], m)]):
+                        c = cidx[t] = _largest(V1[t], m)
+                        _normalise(V1[t], c, m)
+                        _normalise(V2[t], c, m)
+                    if i == a0 + 1:
+                        lam[t] = lam1[t]
+                        for r in range(m):
+                            V[t, r] = V1[t, r]
+                    else:                       # linear extrapolation of the eigenpair
+                        lam[t] = 2.0 * lam1[t] - lam2[t]
+                        for r in range(m):
+                            V[t, r] = 2.0 * V1[t, r] - V2[t, r]
+                lt, it, conv = _newton(Q2, Q1, Q0, i, lam[t], V[t], cidx[t], L, dL, J, piv,
+                                       b, m, MAXIT)
+                iters[0] += it
+                lam[t] = lt
+                ok &= conv
+                if na:
+                    for r in range(m):
+                        y[r] = 0j
+                    y[cidx[t]] = 1.0
+                    _solve_h(J, piv, y, m)
+                    for a in range(na):
+                        acc = 0j
+                        for r in range(m):
+                            acc += np.conj(y[r]) * F[i, r, a]
+                        residues[i, t, a] = V[t, 0] * acc
+                if ns:
+                    _pendulum(V[t], sel, w[i], sig[t])
+            # safety of the step into point i
+            for t in range(k):
+                scale = max(abs(lam[t]), 1e-300)
+                gap = 2.0 * abs(lam[t].imag)                   # to its conjugate
+                for u in range(k):
+                    if u != t:
+                        gap = min(gap, abs(lam[t] - lam[u]), abs(lam[t] - np.conj(lam[u])))
+                if gap <= iso * scale:
+                    ok = False
+                if i > a0:
+                    d = abs(lam[t] - lam1[t])
+                    if d > step * max(abs(lam1[t]), 1e-300) or d > rho * gap:
+                        ok = False
+            if ns and i > a0:
+                # the greedy 1 - MAC + relative distance matching of the reference is the
+                # identity when every diagonal cost is below every other cost of its row and
+                # column
+                for t in range(k):
+                    ct = _cost(sig1[t], lam1[t], sig[t], lam[t], ns)
+                    for u in range(k):
+                        if u != t and (ct >= _cost(sig1[t], lam1[t], sig[u], lam[u], ns)
+                                       or ct >= _cost(sig1[u], lam1[u], sig[t], lam[t], ns)):
+                            ok = False
+            for t in range(k):
+                lam2[t] = lam1[t]
+                lam1[t] = lam[t]
+                for r in range(m):
+                    V2[t, r] = V1[t, r]
+                    V1[t, r] = V[t, r]
+                for q in range(ns):
+                    sig1[t, q] = sig[t, q]
+                if i < a1 or blk == B - 1:
+                    values[i, t] = lam[t]
+                if i == a1:
+                    arrive[blk, t] = lam[t]
+        safe[blk] = ok
+
+
+@numba.njit(**_JIT)
+def _cost(sp, lp, sc, lc, ns):
+    acc = 0j
+    for q in range(ns):
+        acc += np.conj(sp[q]) * sc[q]
+    mac = acc.real ** 2 + acc.imag ** 2
+    return (1.0 - mac) + abs(lc - lp) / max(abs(lp), 1e-300)
+
+
+def follow(Q2, Q1, Q0, F, anchors, lam0, *, w=None, sel=None, step=0.02, rho=0.3, iso=1e-6):
+    """Tracked eigenvalues of the pencils ``Q2 s^2 + Q1 s + Q0`` (n, m, m) from anchor to anchor.
+
+    Parameters
+    ----------
+    Q2, Q1, Q0 : ndarray, shape (n, m, m)
+        Real pencil coefficients at consecutive points.
+    F : ndarray, shape (n, m, n_a)
+        Input columns whose residues of ``e_0^T Lambda^-1 f`` are wanted (``n_a`` may be 0).
+    anchors : ndarray of int, shape (B + 1,)
+        Increasing point indices; block ``b`` runs from ``anchors[b]`` to ``anchors[b + 1]``.
+    lam0 : ndarray of complex, shape (B, k)
+        The tracked eigenvalues at the first anchor of each block (accurate: from an
+        eigen-decomposition).
+    w, sel : ndarray, optional
+        Weights (n, m) and the indices of the coordinates whose weighted, normalised share
+        the reference tracking matches (the pendulum angles); None: no such check.
+    step, rho, iso : float
+        Safety thresholds (module notes).
+
+    Returns
+    -------
+    values : ndarray of complex, shape (n, k)
+        Tracked eigenvalues at every point between the first and last anchor, in the labels of
+        each block's first anchor (an anchor holds the start of the block it begins).
+    residues : ndarray of complex, shape (n, k, n_a)
+    arrive : ndarray of complex, shape (B, k)
+        Each block's tracked eigenvalues at its last anchor.
+    safe : ndarray of bool, shape (B,)
+    iterations : int
+        Newton iterations in all.
+    """
+    n, m = Q2.shape[:2]
+    lam0 = np.require(lam0, complex, ["C", "W"])
+    B, k = lam0.shape
+    if sel is None:
+        sel, w = np.zeros(0, np.int64), np.ones((n, m))
+    values = np.full((n, k), np.nan + 0j)
+    residues = np.full((n, k, F.shape[2]), np.nan + 0j)
+    arrive = np.empty((B, k), complex)
+    safe = np.empty(B, bool)
+    iters = np.zeros(1, np.int64)
+    f = [np.require(x, float, ["C", "W"]) for x in (Q2, Q1, Q0, F)]
+    _follow(*f, np.require(anchors, np.int64, ["C", "W"]), lam0,
+            np.require(w, float, ["C", "W"]), np.require(sel, np.int64, ["C", "W"]),
+            float(step), float(rho), float(iso), values, residues, arrive, safe, iters)
+    return values, residues, arrive, safe, int(iters[0])
