@@ -67,7 +67,20 @@ def test_forced_collision_falls_back(monkeypatch):
 
 
 def test_collision_detected():
-    """Two equal eigenvalues are never followed through (isolation fails)."""
-    lam = np.array([[1j, 1j + 1e-9, -1.0], [1j, 1j + 2e-9, -1.0]])
-    _, safe, good = C._step_maps(lam, lam.imag > 0)
-    assert not good[:, :2].any() and not safe[:, :2].any()
+    """Two diagonal pencils whose eigenvalues meet: i and i(1 + 1e-3 - 2e-3 x) cross at x = 0.5.
+    Newton follows each exactly where they are apart (closed form), and the block through
+    the collision is unsafe (isolation fails), the blocks clear of it are safe."""
+    from gnc_slosh._core import _newton
+    x = np.linspace(0.0, 1.0, 101)
+    n = x.size
+    w2 = np.stack([np.ones(n), (1.0 + 1e-3 - 2e-3 * x) ** 2], axis=1)    # omega^2
+    Q2 = np.broadcast_to(np.eye(2), (n, 2, 2)).copy()
+    Q0 = np.zeros((n, 2, 2))
+    Q0[:, 0, 0], Q0[:, 1, 1] = w2[:, 0], w2[:, 1]
+    anchors = np.array([0, 25, 60, 100])
+    lam0 = 1j * np.sqrt(w2[anchors[:-1]])
+    vals, _, _, safe, _ = _newton.follow(Q2, np.zeros((n, 2, 2)), Q0, np.zeros((n, 2, 0)),
+                                         anchors, lam0)
+    assert safe.tolist() == [True, False, True]
+    ok = np.r_[0:25, 60:101]
+    np.testing.assert_allclose(vals[ok], 1j * np.sqrt(w2[ok]), rtol=1e-12)

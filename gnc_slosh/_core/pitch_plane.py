@@ -368,16 +368,24 @@ def _householder_annihilator(f):
     return H[..., 1:, :]
 
 
-def _theta_zero_problem(M, D, K, f):
-    """Companion matrix of the theta/delta zero dynamics and the regularity flag."""
+def _theta_zero_pencil(M, D, K, f):
+    r"""Quadratic pencil ``Mr s^2 + Dr s + Kr`` (..., N-1, N-1) of the theta/delta zeros (see
+    :func:`theta_zeros`), the regularity flag and :math:`\mu = e_\theta^T M^{-1} f`."""
     W = _householder_annihilator(f)
     Mr = W @ M[..., :, 1:]
     Dr = W @ D[..., :, 1:]
     Kr = W @ K[..., :, 1:]
-    n = Mr.shape[-1]
-    mu = np.linalg.solve(M, f[..., None])[..., 0, 0]
-    scale = np.abs(np.linalg.solve(M, np.abs(f)[..., None])[..., 0, 0])
+    sol = np.linalg.solve(M, np.stack([f, np.abs(f)], axis=-1))
+    mu = sol[..., 0, 0]
+    scale = np.abs(sol[..., 0, 1])
     regular = np.abs(mu) > 1e-12 * np.where(scale > 0, scale, 1.0)
+    return Mr, Dr, Kr, regular, mu
+
+
+def _theta_zero_problem(M, D, K, f):
+    """Companion matrix of the theta/delta zero dynamics and the regularity flag."""
+    Mr, Dr, Kr, regular, _ = _theta_zero_pencil(M, D, K, f)
+    n = Mr.shape[-1]
     Msafe = np.where(regular[..., None, None], Mr, np.eye(n))
     sol = np.linalg.solve(Msafe, np.concatenate([Kr, Dr], axis=-1))
     batch = M.shape[:-2]

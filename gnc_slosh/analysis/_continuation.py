@@ -7,40 +7,46 @@ computation (:func:`~gnc_slosh.analysis.danger_zone.frozen_time_analysis`) assig
 zeros by the eigenvector / zero-direction shares of the pendulum angles at every point
 (eigen-decompositions with eigenvectors) and tracks them point by point.  Here:
 
-* every point gets its eigenvalues only (batched ``eigvals`` of the first-order matrix and of the
-  two zero companions);
 * *anchors* (the first and last point of every run of one active-mode pattern, and every
-  ``stride``-th point) get the reference assignment (eigenvectors);
-* between two anchors each assigned eigenvalue is followed to its nearest eigenvalue at the next
-  point; the map of one step is *safe* for an eigenvalue when the nearest is unambiguous
-  (distance at most ``RHO`` times the second nearest, nearest in both directions), the step is
-  small (``STEP`` relative) and the eigenvalue is isolated from every other eigenvalue of its
-  point (``ISO`` relative: no collision, no veering); the step maps of a block are composed by a
-  log-depth prefix scan (no per-point Python loop);
-* a block is accepted when every step of the followed eigenvalues is safe and it arrives at the
-  anchor's reference set; otherwise the block falls back to the reference (eigenvectors at
-  every point of the block, the continuity tracking of ``_track`` vectorised over the block).
+  ``stride``-th point) get the reference assignment (eigen-decompositions with eigenvectors);
+* between two anchors each assigned pole (eigenvalue of :math:`Ms^2 + Ds + K`) and each
+  assigned zero (eigenvalue of the zero pencil of :math:`\theta/\delta`) is refined from point
+  to point by Newton iteration on its eigenpair, started from the previous points'
+  (:func:`gnc_slosh._core._newton.follow`, compiled), which also gives the residue of
+  :math:`\theta/\delta` at each pole from the left and right eigenvectors; no other
+  eigenvalue is computed.  A step is *safe* when Newton converges, the step is small
+  (``STEP`` relative, ``RHO`` times the distance to every other followed eigenvalue and its
+  conjugate), the eigenvalue stays isolated (``ISO`` relative: no collision, no veering) and
+  the reference tracking (greedy ``1 - MAC + relative distance`` of the pendulum parts)
+  would match the followed poles to themselves;
+* a block is accepted when every step is safe and the followed eigenvalues arrive, one to
+  one and within ``ARRIVE`` (relative), at the next anchor's reference set; otherwise the
+  block falls back to the reference (eigenvectors at every point of the block, the
+  continuity tracking of ``_track`` vectorised over the block, residues in product form
+  from all poles and zeros, :math:`r_i = \mu\prod_j(p_i - z_j)/\prod_{l\ne i}(p_i - p_l)`).
 
-Residues are taken in product form from all poles and zeros, :math:`r_i = \mu\prod_j(p_i -
-z_j)/\prod_{l\ne i}(p_i - p_l)`, no eigenvector and no SVD.
+No eigenvector SVD anywhere.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from .._core import _newton
 from .._core import pitch_plane as _pp
-from .._core._threads import stacked
 
-__all__ = ["tracked_analysis", "RHO", "STEP", "ISO"]
+__all__ = ["tracked_analysis", "RHO", "STEP", "ISO", "ARRIVE"]
 
-#: Nearest / second-nearest distance ratio below which a continuation step is unambiguous.
+#: Largest step of a followed eigenvalue relative to its distance to the other followed ones.
 RHO = 0.3
 #: Largest relative change of a followed eigenvalue in one step.
 STEP = 0.02
-#: Smallest relative distance of a followed eigenvalue to every other one of its point (a
-#: collision: the residue of a double pole is undefined).
+#: Smallest relative distance of a followed eigenvalue to every other followed one and their
+#: conjugates (a collision: the residue of a double pole is undefined).
 ISO = 1e-6
+#: Largest relative distance of a followed eigenvalue arriving at an anchor to the anchor's
+#: reference eigenvalue it is taken for (Newton converges to about 1e-15).
+ARRIVE = 1e-9
 
 
 def _chain(maps, safe):
@@ -60,42 +66,6 @@ def _chain(maps, safe):
         C[:, d:], S[:, d:] = new_c, new_s
         d *= 2
     return C, S
-
-
-#: Points per block of :func:`_step_maps` (its (points, m, m) temporaries stay in cache).
-_BLOCK = 2048
-
-
-def _step_maps(lam, cand):
-    """Nearest-eigenvalue maps of consecutive rows of ``lam`` (n, m) and their safety (n-1, m);
-    the safety includes the isolation and the candidacy of the destination.  Computed in
-    blocks of ``_BLOCK`` rows (row-wise operations: the same values)."""
-    n, m = lam.shape
-    good = np.empty((n, m), bool)
-    for lo in range(0, n, _BLOCK):
-        blk = lam[lo:lo + _BLOCK]
-        own = np.abs(blk[:, :, None] - blk[:, None, :])
-        own[:, np.arange(m), np.arange(m)] = np.inf
-        scale = np.maximum(np.abs(blk), 1e-300)
-        good[lo:lo + _BLOCK] = (own.min(axis=2) > ISO * scale) & cand[lo:lo + _BLOCK]
-    if n < 2:
-        return np.zeros((0, m), int), np.zeros((0, m), bool), good
-    j = np.empty((n - 1, m), int)
-    safe = np.empty((n - 1, m), bool)
-    for lo in range(0, n - 1, _BLOCK):
-        hi = min(lo + _BLOCK, n - 1)
-        prev, cur = lam[lo:hi], lam[lo + 1:hi + 1]
-        d = np.abs(cur[:, None, :] - prev[:, :, None])           # (k, prev, cur)
-        jb = np.argmin(d, axis=2)
-        two = np.partition(d, 1, axis=2) if m > 1 else np.concatenate([d, d + np.inf], axis=2)
-        d1, d2 = two[..., 0], two[..., 1]
-        back = np.argmin(d, axis=1)                             # nearest prev of each cur
-        consistent = np.take_along_axis(back, jb, axis=1) == np.arange(m)
-        scale = np.maximum(np.abs(prev), 1e-300)
-        safe[lo:hi] = ((d1 <= RHO * d2) & (d1 <= STEP * scale) & consistent
-                       & np.take_along_axis(good[lo + 1:hi + 1], jb, axis=1))
-        j[lo:hi] = jb
-    return j, safe, good
 
 
 def _greedy_min(cost):
@@ -132,78 +102,9 @@ def _index_of(values, pool):
     return np.argmin(np.abs(pool[..., None, :] - values[..., :, None]), axis=-1)
 
 
-class _Run:
-    """The eigenvalues and reference assignments of one run of equal active-mode pattern."""
-
-    def __init__(self, M, D, K, F, ns, cols):
-        self.M, self.D, self.K, self.F, self.ns, self.cols = M, D, K, F, ns, cols
-
-        def block(M, D, K, F):
-            A, B = _pp.first_order(M, D, K, F)
-            out = [A, B[:, 1, :], np.linalg.eigvals(A)]     # mu = e_theta^T M^-1 F, (n, 3)
-            for c in cols:
-                comp, reg = _pp._theta_zero_problem(M, D, K, F[..., c])
-                out += [np.linalg.eigvals(comp), reg]
-            return out
-
-        def chunk(M, D, K, F):
-            parts = [block(M[lo:lo + _BLOCK], D[lo:lo + _BLOCK], K[lo:lo + _BLOCK],
-                           F[lo:lo + _BLOCK]) for lo in range(0, M.shape[0], _BLOCK)]
-            return tuple(np.concatenate(p) for p in zip(*parts))
-
-        # chunks of the stack on the worker threads (and in cache while they are worked on)
-        out = stacked(chunk, M, D, K, F)
-        self.A, self.mu, self.lam = out[:3]
-        self.zl, self.regular = list(out[3::2]), list(out[4::2])
-
-    def exact(self, pos):
-        """Reference assignment at run positions ``pos``: replaces the eigenvalue rows there by
-        those of the eigen-decomposition and returns the assigned pole indices (k, ns), their
-        pendulum vectors (k, ns, ns) and the zero-set indices per actuator [(k, ns)]."""
-        sl = (pos,)
-        poles, lam, vec = _pp._slosh_pole_assignment(self.M[sl], self.A[sl], self.ns)
-        self.lam[pos] = lam
-        pidx = _index_of(poles, lam)
-        zidx = []
-        for a, c in enumerate(self.cols):
-            pz, _, zl = _pp._slosh_zero_assignment(self.M[sl], self.D[sl], self.K[sl],
-                                                   self.F[sl][..., c], self.ns)
-            self.zl[a][pos] = zl
-            zidx.append(_index_of(pz, zl))
-        return pidx, vec, zidx
-
-
 def _zero_candidates(zl):
     tiny = 1e-9 * np.maximum(np.max(np.abs(zl), axis=-1, keepdims=True), 1e-300)
     return (zl.imag > tiny) | ((np.abs(zl.imag) <= tiny) & (zl.real >= 0))
-
-
-def _follow(lam, cand, anchors, start):
-    """Follow the eigenvalue indices ``start`` (B, k) from each anchor to the next.
-
-    Returns the indices at every run position (n, k) and per block whether every step was
-    safe (B,).
-    """
-    n = lam.shape[0]
-    maps, safe, good = _step_maps(lam, cand)
-    B = anchors.size - 1
-    L = int(np.max(np.diff(anchors)))
-    m = lam.shape[1]
-    # blocks padded with identity steps: position l of block b is run point anchors[b] + l
-    steps = anchors[:-1, None] + np.arange(L)[None, :]               # step from pos to pos+1
-    inside = steps < anchors[1:, None]
-    stc = np.minimum(steps, max(n - 2, 0))
-    bm = np.where(inside[..., None], maps[stc], np.arange(m))
-    bs = np.where(inside[..., None], safe[stc], True)
-    C, S = _chain(bm, bs)
-    idx_b = np.take_along_axis(C, np.broadcast_to(start[:, None, :], (B, L, start.shape[1])),
-                               axis=2)
-    ok_b = np.take_along_axis(S, np.broadcast_to(start[:, None, :], idx_b.shape), axis=2)
-    ok = ok_b.all(axis=(1, 2)) & np.take_along_axis(good[anchors[:-1]], start, axis=1).all(1)
-    idx = np.empty((n, start.shape[1]), int)
-    idx[anchors[0]] = start[0]
-    idx[steps[inside] + 1] = idx_b[inside]
-    return idx, ok
 
 
 def _exact_track(p_raw, v_raw):
@@ -222,64 +123,135 @@ def _exact_track(p_raw, v_raw):
     return np.concatenate([first, C], axis=1).reshape(p_raw.shape)
 
 
+class _Run:
+    """The second-order matrices, zero pencils and reference assignments of one run of equal
+    active-mode pattern; ``lam`` / ``zl`` hold every pole / zero where the reference was
+    computed (NaN elsewhere)."""
+
+    def __init__(self, M, D, K, F, ns, cols):
+        self.M, self.D, self.K, self.F, self.ns, self.cols = M, D, K, F, ns, cols
+        n, N = M.shape[:2]
+        pencils = [_pp._theta_zero_pencil(M, D, K, F[..., c]) for c in cols]
+        self.zpencil = [p[:3] for p in pencils]
+        self.regular = [p[3] for p in pencils]
+        self.mu = np.stack([p[4] for p in pencils], axis=1)           # (n, n_a), 1/s^2
+        self.lam = np.full((n, 2 * N), np.nan + 0j)
+        self.zl = [np.full((n, 2 * N - 2), np.nan + 0j) for _ in cols]
+
+    def exact(self, pos):
+        """Reference assignment at run positions ``pos``: fills the eigenvalue rows there and
+        returns the assigned pole indices (k, ns), their pendulum vectors (k, ns, ns) and the
+        zero-set indices per actuator [(k, ns)]."""
+        sl = (pos,)
+        A, _ = _pp.first_order(self.M[sl], self.D[sl], self.K[sl], self.F[sl])
+        poles, lam, vec = _pp._slosh_pole_assignment(self.M[sl], A, self.ns)
+        self.lam[pos] = lam
+        pidx = _index_of(poles, lam)
+        zidx = []
+        for a, c in enumerate(self.cols):
+            pz, _, zl = _pp._slosh_zero_assignment(self.M[sl], self.D[sl], self.K[sl],
+                                                   self.F[sl][..., c], self.ns)
+            self.zl[a][pos] = zl
+            zidx.append(_index_of(pz, zl))
+        return pidx, vec, zidx
+
+    def product_residues(self, rows, p):
+        """Residues (k, ns, n_a) of theta/delta at the poles ``p`` (k, ns) of reference rows, in
+        product form from all poles and zeros there."""
+        lam = self.lam[rows]
+        others = np.ones(p.shape + lam.shape[-1:], bool)
+        np.put_along_axis(others, _index_of(p, lam)[..., None], False, axis=2)
+        den = np.prod(np.where(others, p[..., None] - lam[:, None, :], 1.0), axis=2)
+        return np.stack([self.mu[rows, a][:, None]
+                         * np.prod(p[..., None] - zl[rows][:, None, :], axis=2) / den
+                         for a, zl in enumerate(self.zl)], axis=-1)
+
+
+def _one_to_one(arrive, ref):
+    """Per block, whether each of ``arrive`` (B, k) is within ``ARRIVE`` of exactly one of
+    ``ref`` (B, k) and vice versa, and the index in ``ref`` of each."""
+    hit = np.abs(arrive[:, :, None] - ref[:, None, :]) <= ARRIVE * np.abs(ref[:, None, :])
+    ok = (hit.sum(axis=2) == 1).all(axis=1) & (hit.sum(axis=1) == 1).all(axis=1)
+    return ok, np.argmax(hit, axis=2)
+
+
 def _run_labels(run, stride):
-    """Tracked pole indices (n, ns) in the labels of the run's first point, zero-set indices per
-    actuator [(n, ns)], and the reference pole vectors at the run's ends (for the boundaries)."""
-    n, ns = run.lam.shape[0], run.ns
+    """Tracked poles (n, ns) in the labels of the run's first point, zero sets per actuator
+    [(n, ns)], residues (n, ns, n_a), the reference pole vectors at the run's ends (for the
+    boundaries), the number of anchors and of fallback points."""
+    n, ns = run.M.shape[0], run.ns
+    N = run.M.shape[1]
     anchors = np.unique(np.append(np.arange(0, n, stride), n - 1))
     pidx_a, vec_a, zidx_a = run.exact(anchors)
-    pcand = run.lam.imag > 0
+    lam_a = np.take_along_axis(run.lam[anchors], pidx_a, axis=1)            # (B + 1, ns)
+    zl_a = [np.take_along_axis(run.zl[a][anchors], zidx_a[a], axis=1)
+            for a in range(len(run.cols))]
     B = anchors.size - 1
     if B == 0:
-        return pidx_a, zidx_a, vec_a[[0]], vec_a[[-1]], anchors.size, 0
-    pidx, ok_p = _follow(run.lam, pcand, anchors, pidx_a[:-1])
-    end = pidx[anchors[1:]]                                    # (B, ns) arrival indices
-    # arrival on the reference set: which reference label each followed label reached
-    hit = end[:, :, None] == pidx_a[1:, None, :]                 # (B, k, j)
-    ok_p &= hit.any(axis=2).all(axis=1)
-    perm = np.argmax(hit, axis=2)                                # (B, ns)
-    zidx, ok_z = [], np.ones(B, bool)
+        res = run.product_residues(anchors, lam_a)
+        return lam_a, zl_a, res, vec_a[[0]], vec_a[[-1]], anchors.size, 0
+    w = np.sqrt(np.abs(np.diagonal(run.M, axis1=-2, axis2=-1)))
+    thr = dict(step=STEP, rho=RHO, iso=ISO)
+    P, R, arrive, ok, _ = _newton.follow(run.M, run.D, run.K, run.F[..., list(run.cols)],
+                                         anchors, lam_a[:-1], w=w,
+                                         sel=np.arange(2, 2 + ns), **thr)
+    arrived, perm = _one_to_one(arrive, lam_a[1:])
+    ok &= arrived
+    Z = []
     for a in range(len(run.cols)):
-        zi, okz = _follow(run.zl[a], _zero_candidates(run.zl[a]), anchors, zidx_a[a][:-1])
-        same = np.sort(zi[anchors[1:]], axis=1) == np.sort(zidx_a[a][1:], axis=1)
+        Mr, Dr, Kr = run.zpencil[a]
+        za, _, zarr, okz, _ = _newton.follow(Mr, Dr, Kr, np.zeros((n, N - 1, 0)), anchors,
+                                             zl_a[a][:-1], **thr)
+        same, _ = _one_to_one(zarr, zl_a[a][1:])
         # where the actuator has no force over a whole block (fins at zero dynamic pressure)
         # the verdict is undefined and its zeros are not followed
-        undefined = ~np.logical_or.reduceat(run.regular[a], anchors[:-1])
-        undefined &= ~run.regular[a][anchors[1:]]
-        ok_z &= (okz & same.all(axis=1)) | undefined
-        zidx.append(zi)
-    bad = np.flatnonzero(~(ok_p & ok_z))
-    # local labels: pidx[:, k] follows the reference label k of the block's first anchor
+        reg = run.regular[a]
+        undefined = ~np.logical_or.reduceat(reg, anchors[:-1]) & ~reg[anchors[1:]]
+        regular = np.logical_and.reduceat(reg, anchors[:-1]) & reg[anchors[1:]]
+        ok &= (okz & same & regular) | undefined
+        Z.append(za)
+    bad = np.flatnonzero(~ok)
     n_exact = 0
     if bad.size:
-        pos = np.concatenate([np.arange(anchors[b], anchors[b + 1] + 1) for b in bad])
-        pos = np.unique(pos)
+        pos = np.unique(np.concatenate([np.arange(anchors[b], anchors[b + 1] + 1)
+                                        for b in bad]))
         n_exact = pos.size
         pi_, vec_, zi_ = run.exact(pos)
         p_raw = np.take_along_axis(run.lam[pos], pi_, axis=1)
-        # blocks of equal length together (all but possibly the last)
+        z_raw = [np.take_along_axis(run.zl[a][pos], zi_[a], axis=1)
+                 for a in range(len(run.cols))]
+        rows = np.zeros(n, bool)
         size = anchors[bad + 1] - anchors[bad]
-        for L in np.unique(size):
+        for L in np.unique(size):            # blocks of equal length together
             bb = bad[size == L]
             glob = anchors[bb][:, None] + np.arange(L + 1)              # (k, L + 1) positions
             sel = np.searchsorted(pos, glob)
-            P = _exact_track(p_raw[sel], vec_[sel])                     # (k, L + 1, ns)
-            span = glob[:, 1:]                                          # not the first anchor
-            pidx[span] = np.take_along_axis(pi_[sel[:, 1:]], P[:, 1:], axis=2)
-            perm[bb] = P[:, -1]
+            Pt = _exact_track(p_raw[sel], vec_[sel])                    # (k, L + 1, ns)
+            perm[bb] = Pt[:, -1]
+            # the block's points but its end anchor (the next block's start), except at the
+            # end of the run
+            span = np.ones(glob.shape, bool)
+            span[:, -1] = bb == B - 1
+            g, sl = glob[span], sel[span]
+            P[g] = np.take_along_axis(p_raw[sl], Pt[span], axis=1)
             for a in range(len(run.cols)):
-                zidx[a][span] = zi_[a][sel[:, 1:]]
+                Z[a][g] = z_raw[a][sl]
+            rows[g] = True
+        rows = np.flatnonzero(rows)
+        R[rows] = run.product_residues(rows, P[rows])
     # global labels: compose the block permutations from the run's first anchor
     if B > 1:
         Pc, _ = _chain(perm[None], np.ones((1,) + perm.shape, bool))
         Pa = np.concatenate([np.arange(ns)[None], Pc[0]], axis=0)     # (B + 1, ns)
     else:
         Pa = np.concatenate([np.arange(ns)[None], perm], axis=0)
-    # position p of block b holds block b's local labels (its first anchor's reference
-    # labels); an anchor holds the arrival of the block that ends there: global g -> Pa[b, g]
-    block = np.clip(np.searchsorted(anchors, np.arange(n), side="left") - 1, 0, B - 1)
-    loc = np.take_along_axis(pidx, Pa[block], axis=1)
-    return loc, zidx, vec_a[[0]], vec_a[[-1]][:, Pa[-1]], anchors.size, n_exact
+    # an anchor holds the start of the block it begins (the run's last point the arrival of
+    # the last block); global label g of block b is its local label Pa[b, g]
+    block = np.clip(np.searchsorted(anchors, np.arange(n), side="right") - 1, 0, B - 1)
+    lab = Pa[block]
+    P = np.take_along_axis(P, lab, axis=1)
+    R = np.take_along_axis(R, lab[..., None], axis=1)
+    return P, Z, R, vec_a[[0]], vec_a[[-1]][:, Pa[-1]], anchors.size, n_exact
 
 
 def tracked_analysis(stack, actuators, *, stride=32):
@@ -304,9 +276,12 @@ def tracked_analysis(stack, actuators, *, stride=32):
 
     Notes
     -----
-    Continuation and fallback in the module docstring.  Residue in product form (partial
-    fractions of :math:`\theta/\delta = \mu\prod(s - z_j)/\prod(s - p_l)`, relative degree 2,
-    :math:`\mu = e_\theta^TM^{-1}f`; Kailath, *Linear Systems*, 1980, Sec. 6.2); verdict
+    Continuation and fallback in the module docstring.  Residue of :math:`\theta/\delta =
+    e_\theta^T(Ms^2 + Ds + K)^{-1}f` at a simple pole :math:`p` with right and left
+    eigenvectors :math:`v, y` (:math:`y^H(2Mp + D)v = 1`): :math:`r = v_\theta\,y^Hf`; on
+    fallback blocks in product form (partial fractions of :math:`\theta/\delta =
+    \mu\prod(s - z_j)/\prod(s - p_l)`, relative degree 2, :math:`\mu = e_\theta^TM^{-1}f`);
+    both Kailath, *Linear Systems*, 1980, Sec. 6.2.  Verdict
     :math:`\mathrm{sign}(\mu)\,\mathrm{Im}(r) < 0` as in
     :func:`gnc_slosh._core.pitch_plane.phase_stability`.
     """
@@ -337,14 +312,14 @@ def tracked_analysis(stack, actuators, *, stride=32):
             continue
         M, D, K, F = grp.second_order(slice(r0, r0 + (e - s)))
         run = _Run(M, D, K, F, ns, cols)
-        loc, zidx, v_first, v_last, n_anchor, n_exact = _run_labels(run, stride)
+        p, zsets, res, v_first, v_last, n_anchor, n_exact = _run_labels(run, stride)
         n_ref += n_anchor + n_exact
         # labels at the run start: continuity from the previous run (the step of ``_track``)
         lab = np.arange(ns)
         if prev is not None:
             p_full = 1j * props.slosh_omega[s].astype(complex)
             v_full = np.eye(n_s, dtype=complex)
-            p_full[modes] = run.lam[0, loc[0]]
+            p_full[modes] = p[0]
             v_full[np.ix_(modes, modes)] = v_first[0]
             cost = _mode_distance(prev[0], prev[1], p_full, v_full)
             movable = prev[2] & active
@@ -353,34 +328,27 @@ def tracked_analysis(stack, actuators, *, stride=32):
             if cand.size >= 2:
                 idx[cand] = cand[_greedy_min(cost[np.ix_(cand, cand)])]
             lab = np.searchsorted(modes, idx[modes])
-        loc = loc[:, lab]
+        p, res = p[:, lab], res[:, lab]
         rows = np.arange(s, e)
-        p = np.take_along_axis(run.lam, loc, axis=1)                   # (n, ns)
         out["pole"][np.ix_(rows, modes)] = p
         v_end = np.eye(n_s, dtype=complex)
         v_end[np.ix_(modes, modes)] = v_last[0][lab]
         p_end = 1j * props.slosh_omega[e - 1].astype(complex)
         p_end[modes] = p[-1]
         prev = (p_end, v_end, active)
-        others = np.ones(run.lam.shape[:1] + (ns, run.lam.shape[1]), bool)
-        np.put_along_axis(others, loc[..., None], False, axis=2)
-        dp = np.where(others, p[..., None] - run.lam[:, None, :], 1.0)
-        den = np.prod(dp, axis=2)
         rank_p = np.argsort(np.abs(p), axis=1)
-        for a, c in enumerate(cols):
-            zl = run.zl[a]
-            mu = run.mu[:, c]
-            res = mu[:, None] * np.prod(p[..., None] - zl[:, None, :], axis=2) / den
-            pz = np.take_along_axis(zl, zidx[a], axis=1)
+        for a in range(len(cols)):
+            mu = run.mu[:, a]
+            pz = zsets[a].copy()
             by_rank = np.take_along_axis(pz, np.argsort(np.abs(pz), axis=1), axis=1)
             np.put_along_axis(pz, rank_p, by_rank, axis=1)
             reg = run.regular[a]
+            ind = np.sign(mu)[:, None] * res[..., a].imag
             sel = np.ix_(rows, np.array([a]), modes)
             out["omega_pole"][sel] = np.abs(p)[:, None]
             out["omega_zero"][sel] = np.abs(pz)[:, None]
-            out["stable"][sel] = np.where(reg[:, None], -np.sign(mu)[:, None] * res.imag > 0,
-                                          True)[:, None]
+            out["stable"][sel] = np.where(reg[:, None], -ind > 0, True)[:, None]
             out["defined"][sel] = np.broadcast_to(reg[:, None], (e - s, ns))[:, None]
-            out["ind_coupled"][sel] = (np.sign(mu)[:, None] * res.imag)[:, None]
+            out["ind_coupled"][sel] = ind[:, None]
     out["n_reference"] = n_ref
     return out
