@@ -33,6 +33,8 @@ import math
 import numba
 import numpy as np
 
+from ._threads import map_threads, worker_threads
+
 __all__ = ["follow", "MAXIT", "TOL"]
 
 #: Newton iterations per point at most.
@@ -40,6 +42,8 @@ MAXIT = 8
 #: Relative size of the last Newton correction (eigenvalue and vector) for convergence: at
 #: quadratic convergence the error after it is of the order of its square.
 TOL = 1e-8
+#: Points per chunk of blocks on a worker thread at least.
+_MIN_POINTS = 1024
 #: Compile options: cached, IEEE semantics kept except reassociation and contraction.
 _JIT = dict(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc", "contract", "arcp"})
 
@@ -209,7 +213,9 @@ def _pendulum(v, sel, w, out):
 
 @numba.njit(**_JIT)
 def _follow(Q2, Q1, Q0, F, anchors, lam0, w, sel, step, rho, iso, values, residues, arrive,
-            safe, iters):
+            safe, iters, b0, b1):
+    # blocks b0 .. b1 - 1 (disjoint point rows for disjoint block ranges: a shared anchor is
+    # written by the block it begins)
     n, m = Q2.shape[0], Q2.shape[1]
     B, k = lam0.shape
     na = F.shape[2]
@@ -229,7 +235,7 @@ def _follow(Q2, Q1, Q0, F, anchors, lam0, w, sel, step, rho, iso, values, residu
     lam2 = np.empty(k, np.complex128)            # the one before
     sig = np.empty((k, ns), np.complex128)
     sig1 = np.empty((k, ns), np.complex128)
-    for blk in range(B):
+    for blk in range(b0, b1):
         a0, a1 = anchors[blk], anchors[blk + 1]
         ok = True
         for i in range(a0, a1 + 1):
@@ -258,7 +264,7 @@ def _follow(Q2, Q1, Q0, F, anchors, lam0, w, sel, step, rho, iso, values, residu
                 iters[0] += it
                 lam[t] = lt
                 ok &= conv
-                if na:
+                if na and (i < a1 or blk == B - 1):
                     for r in range(m):
                         y[r] = 0j
                     y[cidx[t]] = 1.0
@@ -358,9 +364,20 @@ def follow(Q2, Q1, Q0, F, anchors, lam0, *, w=None, sel=None, step=0.02, rho=0.3
     residues = np.full((n, k, F.shape[2]), np.nan + 0j)
     arrive = np.empty((B, k), complex)
     safe = np.empty(B, bool)
-    iters = np.zeros(1, np.int64)
-    f = [np.require(x, float, ["C", "W"]) for x in (Q2, Q1, Q0, F)]
-    _follow(*f, np.require(anchors, np.int64, ["C", "W"]), lam0,
-            np.require(w, float, ["C", "W"]), np.require(sel, np.int64, ["C", "W"]),
-            float(step), float(rho), float(iso), values, residues, arrive, safe, iters)
-    return values, residues, arrive, safe, int(iters[0])
+    args = [np.require(x, float, ["C", "W"]) for x in (Q2, Q1, Q0, F)]
+    args += [np.require(anchors, np.int64, ["C", "W"]), lam0, np.require(w, float, ["C", "W"]),
+             np.require(sel, np.int64, ["C", "W"]), float(step), float(rho), float(iso),
+             values, residues, arrive, safe]
+    # ranges of blocks on the worker threads (the kernel releases the GIL)
+    nch = min(4 * worker_threads(), n // _MIN_POINTS, B)
+    edges = np.linspace(0, B, max(nch, 1) + 1).astype(int)
+    iters = np.zeros((edges.size - 1, 1), np.int64)
+
+    def chunk(c):
+        _follow(*args, iters[c], edges[c], edges[c + 1])
+
+    if edges.size > 2:
+        map_threads(chunk, range(edges.size - 1))
+    else:
+        chunk(0)
+    return values, residues, arrive, safe, int(iters.sum())

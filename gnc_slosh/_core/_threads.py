@@ -18,7 +18,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-__all__ = ["worker_threads", "stacked", "shutdown"]
+__all__ = ["worker_threads", "stacked", "map_threads", "shutdown"]
 
 #: Environment variables read by :func:`worker_threads`, in order of precedence.
 THREAD_VARIABLES = ("GNC_SLOSH_THREADS", "NUMBA_NUM_THREADS")
@@ -99,6 +99,12 @@ def shutdown() -> None:
 
 
 atexit.register(shutdown)
+
+
+def map_threads(fn, items):
+    """``[fn(i) for i in items]`` on :func:`worker_threads` threads (``fn`` should release the
+    GIL, e.g. a ``nogil`` compiled kernel working on disjoint parts of its arrays)."""
+    return _EXECUTOR.map(worker_threads(), fn, items)
 
 
 def stacked(fn, *arrays):

@@ -355,26 +355,26 @@ def percussion_station(mass, x_cg, inertia, x_actuator):
     return xc - off
 
 
-def _householder_annihilator(f):
-    """Rows spanning the orthogonal complement of each vector ``f`` (..., N) -> (..., N-1, N)."""
-    N = f.shape[-1]
+def _householder_rows(f, X):
+    """``W X`` for the rows ``W`` (..., N-1, N) spanning the orthogonal complement of each vector
+    ``f`` (..., N): rows 1.. of the Householder reflector ``H = I - 2 v v^T / v^T v`` with
+    ``v = f + sign(f_0)|f| e_0``, applied as a rank-one update (``X``: (..., N, k))."""
     nrm = np.linalg.norm(f, axis=-1)
-    sgn = np.where(f[..., 0] >= 0, 1.0, -1.0)
     v = f.copy()
-    v[..., 0] += sgn * nrm
+    v[..., 0] += np.where(f[..., 0] >= 0, 1.0, -1.0) * nrm
     vv = np.einsum("...i,...i->...", v, v)
     vv = np.where(vv > 0, vv, 1.0)
-    H = np.eye(N) - 2.0 * v[..., :, None] * v[..., None, :] / vv[..., None, None]
-    return H[..., 1:, :]
+    vX = np.einsum("...i,...ij->...j", v, X)
+    return X[..., 1:, :] - (2.0 / vv)[..., None, None] * v[..., 1:, None] * vX[..., None, :]
 
 
 def _theta_zero_pencil(M, D, K, f):
     r"""Quadratic pencil ``Mr s^2 + Dr s + Kr`` (..., N-1, N-1) of the theta/delta zeros (see
     :func:`theta_zeros`), the regularity flag and :math:`\mu = e_\theta^T M^{-1} f`."""
-    W = _householder_annihilator(f)
-    Mr = W @ M[..., :, 1:]
-    Dr = W @ D[..., :, 1:]
-    Kr = W @ K[..., :, 1:]
+    n = M.shape[-1] - 1
+    WX = _householder_rows(f, np.concatenate([M[..., :, 1:], D[..., :, 1:], K[..., :, 1:]],
+                                             axis=-1))
+    Mr, Dr, Kr = WX[..., :n], WX[..., n:2 * n], WX[..., 2 * n:]
     sol = np.linalg.solve(M, np.stack([f, np.abs(f)], axis=-1))
     mu = sol[..., 0, 0]
     scale = np.abs(sol[..., 0, 1])

@@ -124,40 +124,46 @@ def _exact_track(p_raw, v_raw):
 
 
 class _Run:
-    """The second-order matrices, zero pencils and reference assignments of one run of equal
-    active-mode pattern; ``lam`` / ``zl`` hold every pole / zero where the reference was
-    computed (NaN elsewhere)."""
+    """The second-order matrices and reference assignments of one run of equal active-mode
+    pattern; ``lam`` / ``zl`` hold every pole / zero where the reference was computed (NaN
+    elsewhere)."""
 
     def __init__(self, M, D, K, F, ns, cols):
         self.M, self.D, self.K, self.F, self.ns, self.cols = M, D, K, F, ns, cols
         n, N = M.shape[:2]
-        pencils = [_pp._theta_zero_pencil(M, D, K, F[..., c]) for c in cols]
-        self.zpencil = [p[:3] for p in pencils]
-        self.regular = [p[3] for p in pencils]
-        self.mu = np.stack([p[4] for p in pencils], axis=1)           # (n, n_a), 1/s^2
+        Fc = F[..., list(cols)]
+        sol = np.linalg.solve(M, np.concatenate([Fc, np.abs(Fc)], axis=-1))
+        self.mu = sol[:, 0, :len(cols)]                                # (n, n_a), 1/s^2
+        scale = np.abs(sol[:, 0, len(cols):])
+        self.regular = list((np.abs(self.mu) > 1e-12 * np.where(scale > 0, scale, 1.0)).T)
         self.lam = np.full((n, 2 * N), np.nan + 0j)
         self.zl = [np.full((n, 2 * N - 2), np.nan + 0j) for _ in cols]
 
     def exact(self, pos):
-        """Reference assignment at run positions ``pos``: fills the eigenvalue rows there and
-        returns the assigned pole indices (k, ns), their pendulum vectors (k, ns, ns) and the
-        zero-set indices per actuator [(k, ns)]."""
+        """Reference pole assignment at run positions ``pos``: fills the eigenvalue rows there
+        and returns the assigned pole indices (k, ns) and their pendulum vectors (k, ns, ns)."""
         sl = (pos,)
         A, _ = _pp.first_order(self.M[sl], self.D[sl], self.K[sl], self.F[sl])
         poles, lam, vec = _pp._slosh_pole_assignment(self.M[sl], A, self.ns)
         self.lam[pos] = lam
-        pidx = _index_of(poles, lam)
-        zidx = []
+        return _index_of(poles, lam), vec
+
+    def exact_zeros(self, pos):
+        """Reference zero assignment at run positions ``pos``: fills the zero rows there and
+        returns the assigned zeros per actuator [(k, ns)]."""
+        sl = (pos,)
+        out = []
         for a, c in enumerate(self.cols):
             pz, _, zl = _pp._slosh_zero_assignment(self.M[sl], self.D[sl], self.K[sl],
                                                    self.F[sl][..., c], self.ns)
             self.zl[a][pos] = zl
-            zidx.append(_index_of(pz, zl))
-        return pidx, vec, zidx
+            out.append(pz)
+        return out
 
     def product_residues(self, rows, p):
         """Residues (k, ns, n_a) of theta/delta at the poles ``p`` (k, ns) of reference rows, in
         product form from all poles and zeros there."""
+        self.exact_zeros(rows)
         lam = self.lam[rows]
         others = np.ones(p.shape + lam.shape[-1:], bool)
         np.put_along_axis(others, _index_of(p, lam)[..., None], False, axis=2)
@@ -175,51 +181,41 @@ def _one_to_one(arrive, ref):
     return ok, np.argmax(hit, axis=2)
 
 
+def _anchors(n, stride):
+    """Every ``stride``-th of ``n`` points and the last."""
+    return np.unique(np.append(np.arange(0, n, stride), n - 1))
+
+
+def _thresholds():
+    """The safety thresholds of :func:`gnc_slosh._core._newton.follow` (read at each call)."""
+    return dict(step=STEP, rho=RHO, iso=ISO)
+
+
 def _run_labels(run, stride):
-    """Tracked poles (n, ns) in the labels of the run's first point, zero sets per actuator
-    [(n, ns)], residues (n, ns, n_a), the reference pole vectors at the run's ends (for the
-    boundaries), the number of anchors and of fallback points."""
+    """Tracked poles (n, ns) in the labels of the run's first point, residues (n, ns, n_a),
+    the reference pole vectors at the run's ends (for the boundaries), the number of anchors
+    and of fallback points."""
     n, ns = run.M.shape[0], run.ns
-    N = run.M.shape[1]
-    anchors = np.unique(np.append(np.arange(0, n, stride), n - 1))
-    pidx_a, vec_a, zidx_a = run.exact(anchors)
+    anchors = _anchors(n, stride)
+    pidx_a, vec_a = run.exact(anchors)
     lam_a = np.take_along_axis(run.lam[anchors], pidx_a, axis=1)            # (B + 1, ns)
-    zl_a = [np.take_along_axis(run.zl[a][anchors], zidx_a[a], axis=1)
-            for a in range(len(run.cols))]
     B = anchors.size - 1
     if B == 0:
         res = run.product_residues(anchors, lam_a)
-        return lam_a, zl_a, res, vec_a[[0]], vec_a[[-1]], anchors.size, 0
+        return lam_a, res, vec_a[[0]], vec_a[[-1]], anchors.size, 0
     w = np.sqrt(np.abs(np.diagonal(run.M, axis1=-2, axis2=-1)))
-    thr = dict(step=STEP, rho=RHO, iso=ISO)
     P, R, arrive, ok, _ = _newton.follow(run.M, run.D, run.K, run.F[..., list(run.cols)],
                                          anchors, lam_a[:-1], w=w,
-                                         sel=np.arange(2, 2 + ns), **thr)
+                                         sel=np.arange(2, 2 + ns), **_thresholds())
     arrived, perm = _one_to_one(arrive, lam_a[1:])
-    ok &= arrived
-    Z = []
-    for a in range(len(run.cols)):
-        Mr, Dr, Kr = run.zpencil[a]
-        za, _, zarr, okz, _ = _newton.follow(Mr, Dr, Kr, np.zeros((n, N - 1, 0)), anchors,
-                                             zl_a[a][:-1], **thr)
-        same, _ = _one_to_one(zarr, zl_a[a][1:])
-        # where the actuator has no force over a whole block (fins at zero dynamic pressure)
-        # the verdict is undefined and its zeros are not followed
-        reg = run.regular[a]
-        undefined = ~np.logical_or.reduceat(reg, anchors[:-1]) & ~reg[anchors[1:]]
-        regular = np.logical_and.reduceat(reg, anchors[:-1]) & reg[anchors[1:]]
-        ok &= (okz & same & regular) | undefined
-        Z.append(za)
-    bad = np.flatnonzero(~ok)
+    bad = np.flatnonzero(~(ok & arrived))
     n_exact = 0
     if bad.size:
         pos = np.unique(np.concatenate([np.arange(anchors[b], anchors[b + 1] + 1)
                                         for b in bad]))
         n_exact = pos.size
-        pi_, vec_, zi_ = run.exact(pos)
+        pi_, vec_ = run.exact(pos)
         p_raw = np.take_along_axis(run.lam[pos], pi_, axis=1)
-        z_raw = [np.take_along_axis(run.zl[a][pos], zi_[a], axis=1)
-                 for a in range(len(run.cols))]
         rows = np.zeros(n, bool)
         size = anchors[bad + 1] - anchors[bad]
         for L in np.unique(size):            # blocks of equal length together
@@ -234,8 +230,6 @@ def _run_labels(run, stride):
             span[:, -1] = bb == B - 1
             g, sl = glob[span], sel[span]
             P[g] = np.take_along_axis(p_raw[sl], Pt[span], axis=1)
-            for a in range(len(run.cols)):
-                Z[a][g] = z_raw[a][sl]
             rows[g] = True
         rows = np.flatnonzero(rows)
         R[rows] = run.product_residues(rows, P[rows])
@@ -251,10 +245,47 @@ def _run_labels(run, stride):
     lab = Pa[block]
     P = np.take_along_axis(P, lab, axis=1)
     R = np.take_along_axis(R, lab[..., None], axis=1)
-    return P, Z, R, vec_a[[0]], vec_a[[-1]][:, Pa[-1]], anchors.size, n_exact
+    return P, R, vec_a[[0]], vec_a[[-1]][:, Pa[-1]], anchors.size, n_exact
 
 
-def tracked_analysis(stack, actuators, *, stride=32):
+def _zero_sets(run, q, stride):
+    """The assigned zero sets per actuator [(n, ns)] at the run positions ``q`` (NaN elsewhere),
+    followed from anchor to anchor, the reference where that fails; and the number of
+    reference points."""
+    n, ns = run.M.shape[0], run.ns
+    out = [np.full((n, ns), np.nan + 0j) for _ in run.cols]
+    if not q.size:
+        return out, 0
+    anchors = _anchors(q.size, stride)
+    za = run.exact_zeros(q[anchors])
+    n_ref = anchors.size
+    for a, c in enumerate(run.cols):
+        out[a][q[anchors]] = za[a]
+        if anchors.size < 2:
+            continue
+        Mr, Dr, Kr, _, _ = _pp._theta_zero_pencil(run.M[q], run.D[q], run.K[q], run.F[q][..., c])
+        Z, _, zarr, ok, _ = _newton.follow(Mr, Dr, Kr, np.zeros(Mr.shape[:2] + (0,)), anchors,
+                                           za[a][:-1], **_thresholds())
+        same, _ = _one_to_one(zarr, za[a][1:])
+        # where the actuator has no force over a whole block (fins at zero dynamic pressure)
+        # the verdict is undefined and its zeros are not followed
+        reg = run.regular[a][q]
+        undefined = ~np.logical_or.reduceat(reg, anchors[:-1]) & ~reg[anchors[1:]]
+        regular = np.logical_and.reduceat(reg, anchors[:-1]) & reg[anchors[1:]]
+        ok = (ok & same & regular) | undefined
+        out[a][q] = Z
+        out[a][q[anchors]] = za[a]
+        bad = np.flatnonzero(~ok)
+        if bad.size:
+            pos = q[np.unique(np.concatenate([np.arange(anchors[b] + 1, anchors[b + 1])
+                                              for b in bad]))]
+            if pos.size:
+                out[a][pos] = run.exact_zeros(pos)[a]
+                n_ref += pos.size
+    return out, n_ref
+
+
+def tracked_analysis(stack, actuators, *, stride=32, zero_rows=None):
     r"""Tracked slosh poles, paired zeros and verdicts of every point of a time-sorted stack.
 
     Parameters
@@ -264,6 +295,9 @@ def tracked_analysis(stack, actuators, *, stride=32):
     actuators : tuple of {"tvc", "fin"}
     stride : int, optional
         Points between two reference (eigenvector) assignments.
+    zero_rows : ndarray of bool, shape (n_t,), optional
+        The points whose zeros (``omega_zero``) are wanted (default all); NaN elsewhere,
+        where modes are active.
 
     Returns
     -------
@@ -271,8 +305,8 @@ def tracked_analysis(stack, actuators, *, stride=32):
         ``omega_pole, omega_zero, stable, defined, ind_coupled`` (n_t, n_a, n_s), ``pole``
         (n_t, n_s), with frozen modes as in
         :class:`~gnc_slosh.analysis.danger_zone.FrozenTimeAnalysis`, labelled by continuity as
-        ``_track(frozen_time_analysis(...))``; ``n_reference`` the number of points that got
-        the reference assignment.
+        ``_track(frozen_time_analysis(...))``; ``n_reference`` / ``n_zero_reference`` the
+        numbers of points that got the reference pole / zero assignment.
 
     Notes
     -----
@@ -299,7 +333,7 @@ def tracked_analysis(stack, actuators, *, stride=32):
     starts = np.flatnonzero(np.r_[True, which[1:] != which[:-1]])
     ends = np.r_[starts[1:], n_t]
     prev = None            # (tracked full poles, full vectors, active) at the last point
-    n_ref = 0
+    n_ref = n_zero_ref = 0
     for s, e in zip(starts, ends):
         grp = stack.groups[which[s]]
         modes = np.flatnonzero(grp.modes)
@@ -312,8 +346,11 @@ def tracked_analysis(stack, actuators, *, stride=32):
             continue
         M, D, K, F = grp.second_order(slice(r0, r0 + (e - s)))
         run = _Run(M, D, K, F, ns, cols)
-        p, zsets, res, v_first, v_last, n_anchor, n_exact = _run_labels(run, stride)
+        p, res, v_first, v_last, n_anchor, n_exact = _run_labels(run, stride)
+        q = np.arange(e - s) if zero_rows is None else np.flatnonzero(zero_rows[s:e])
+        zsets, n_zref = _zero_sets(run, q, stride)
         n_ref += n_anchor + n_exact
+        n_zero_ref += n_zref
         # labels at the run start: continuity from the previous run (the step of ``_track``)
         lab = np.arange(ns)
         if prev is not None:
@@ -351,4 +388,5 @@ def tracked_analysis(stack, actuators, *, stride=32):
             out["defined"][sel] = np.broadcast_to(reg[:, None], (e - s, ns))[:, None]
             out["ind_coupled"][sel] = ind[:, None]
     out["n_reference"] = n_ref
+    out["n_zero_reference"] = n_zero_ref
     return out

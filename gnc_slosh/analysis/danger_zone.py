@@ -493,13 +493,14 @@ def _warn_zero_lever_arm(props, act) -> None:
         stacklevel=3)
 
 
-def _scan_evaluate(vehicle, times, actuators):
+def _scan_evaluate(vehicle, times, actuators, zero_rows=None):
     """Properties and tracked verdicts at the (sorted) ``times`` by continuation
     (:func:`gnc_slosh.analysis._continuation.tracked_analysis`): the same values as
-    ``_track(_evaluate(...))`` without an eigenvector at every point."""
+    ``_track(_evaluate(...))`` without an eigenvector at every point (the zeros only at
+    ``zero_rows``, default all)."""
     props = frozen_time_properties(vehicle, times)
     stack = pitch_plane_models(props)
-    coupled = tracked_analysis(stack, actuators)
+    coupled = tracked_analysis(stack, actuators, zero_rows=zero_rows)
     rule = _rule_fields(props, actuators)
     return {"props": props, "analysis": SimpleNamespace(**coupled, **rule)}
 
@@ -710,7 +711,10 @@ def danger_zone(vehicle: Vehicle, times: ArrayLike | None = None, *, oversample:
         scan = np.append((grid[:-1, None] + np.diff(grid)[:, None] * steps).ravel(), grid[-1])
     else:
         scan = base
-    ev = _scan_evaluate(vehicle, scan, actuators)
+    # the zeros are reported at the base times only (_final)
+    zero_rows = np.zeros(scan.size, bool)
+    zero_rows[np.searchsorted(scan, base)] = True
+    ev = _scan_evaluate(vehicle, scan, actuators, zero_rows)
     for act in actuators:
         _warn_zero_lever_arm(ev["props"], act)
     props = ev["props"]
