@@ -42,6 +42,9 @@ MAXIT = 8
 #: Relative size of the last Newton correction (eigenvalue and vector) for convergence: at
 #: quadratic convergence the error after it is of the order of its square.
 TOL = 1e-8
+#: Largest border of an arrowhead pencil followed by Newton on its determinant (Schur
+#: complement of the diagonal part); larger borders use the bordered eigenpair Newton.
+MAX_BORDER = 3
 #: Points per chunk of blocks on a worker thread at least.
 _MIN_POINTS = 1024
 #: Compile options: cached, IEEE semantics kept except reassociation and contraction.
@@ -158,6 +161,126 @@ def _newton(Q2, Q1, Q0, i, lam, v, c, L, dL, J, piv, b, m, maxit):
 
 
 @numba.njit(**_JIT)
+def _schur(Q2, Q1, Q0, i, lam, nb, m, S, dS, dlog):
+    """Schur complement S = L_bb - L_bd L_dd^-1 L_db (nb, nb) of the arrowhead pencil at lam
+    (coordinates 0..nb-1 the border, L_dd diagonal), its derivative dS, and
+    sum_j d'_j / d_j over the diagonal entries d_j (dlog[0]); False if a d_j vanishes."""
+    acc = 0j
+    for r in range(nb):
+        for c in range(nb):
+            S[r, c] = (Q2[i, r, c] * lam + Q1[i, r, c]) * lam + Q0[i, r, c]
+            dS[r, c] = 2.0 * Q2[i, r, c] * lam + Q1[i, r, c]
+    for j in range(nb, m):
+        d = (Q2[i, j, j] * lam + Q1[i, j, j]) * lam + Q0[i, j, j]
+        dd = 2.0 * Q2[i, j, j] * lam + Q1[i, j, j]
+        if d == 0:
+            return False
+        inv = 1.0 / d
+        acc += dd * inv
+        for r in range(nb):
+            br = (Q2[i, r, j] * lam + Q1[i, r, j]) * lam + Q0[i, r, j]
+            dbr = 2.0 * Q2[i, r, j] * lam + Q1[i, r, j]
+            if br == 0 and dbr == 0:
+                continue
+            for c in range(nb):
+                bc = (Q2[i, j, c] * lam + Q1[i, j, c]) * lam + Q0[i, j, c]
+                dbc = 2.0 * Q2[i, j, c] * lam + Q1[i, j, c]
+                S[r, c] -= br * bc * inv
+                dS[r, c] -= (dbr * bc + br * dbc - br * bc * dd * inv) * inv
+    dlog[0] = acc
+    return True
+
+
+@numba.njit(**_JIT)
+def _arrow_newton(Q2, Q1, Q0, i, lam, nb, m, S, dS, S0, piv, dlog, maxit):
+    """Newton on det L(lam) = det S(lam) prod_j d_j(lam) of an arrowhead pencil:
+    lam <- lam - 1 / (tr(S^-1 S') + sum_j d'_j / d_j).  Returns (lam, iterations, converged,
+    the lam of the last evaluation); S0 holds S there."""
+    for it in range(maxit):
+        if not _schur(Q2, Q1, Q0, i, lam, nb, m, S, dS, dlog):
+            return lam, it + 1, False, lam
+        for r in range(nb):
+            for c in range(nb):
+                S0[r, c] = S[r, c]
+        if not _lu(S, piv, nb):
+            return lam, it + 1, True, lam      # exactly singular: lam is exact
+        h = dlog[0]
+        for c in range(nb):                    # tr(S^-1 S') column by column
+            for r in range(nb):
+                dlog[1 + r] = dS[r, c]
+            _solve(S, piv, dlog[1:1 + nb], nb)
+            h += dlog[1 + c]
+        if h == 0:
+            return lam, it + 1, False, lam
+        step = -1.0 / h
+        at = lam
+        lam += step
+        if _abs1(step) <= TOL * _abs1(lam):
+            return lam, it + 1, True, at
+    return lam, maxit, False, lam
+
+
+@numba.njit(**_JIT)
+def _entry(S, left, r, c):
+    return S[c, r] if left else S[r, c]
+
+
+@numba.njit(**_JIT)
+def _null2(S, nb, u, left):
+    """A null vector of the singular S (nb <= 3; of S^T if left): orthogonal to its rows
+    (the largest cross product of two rows for nb = 3)."""
+    if nb == 1:
+        u[0] = 1.0
+        return
+    if nb == 2:
+        r = 0 if (_abs1(_entry(S, left, 0, 0)) + _abs1(_entry(S, left, 0, 1))
+                  >= _abs1(_entry(S, left, 1, 0)) + _abs1(_entry(S, left, 1, 1))) else 1
+        u[0], u[1] = _entry(S, left, r, 1), -_entry(S, left, r, 0)
+        return
+    best = -1.0
+    for p in range(3):
+        q = (p + 1) % 3
+        c0 = (_entry(S, left, p, 1) * _entry(S, left, q, 2)
+              - _entry(S, left, p, 2) * _entry(S, left, q, 1))
+        c1 = (_entry(S, left, p, 2) * _entry(S, left, q, 0)
+              - _entry(S, left, p, 0) * _entry(S, left, q, 2))
+        c2 = (_entry(S, left, p, 0) * _entry(S, left, q, 1)
+              - _entry(S, left, p, 1) * _entry(S, left, q, 0))
+        size = _abs1(c0) + _abs1(c1) + _abs1(c2)
+        if size > best:
+            best = size
+            u[0], u[1], u[2] = c0, c1, c2
+
+
+@numba.njit(**_JIT)
+def _arrow_vectors(Q2, Q1, Q0, i, lam, nb, m, S, v, y):
+    """Right and left null vectors v, y (y^T L = 0, unconjugated) of the arrowhead pencil at
+    (about) its eigenvalue lam, from its Schur complement S there; returns y^T L'(lam) v."""
+    _null2(S, nb, v, False)
+    _null2(S, nb, y, True)
+    den = 0j
+    for j in range(nb, m):
+        d = (Q2[i, j, j] * lam + Q1[i, j, j]) * lam + Q0[i, j, j]
+        av = 0j
+        ay = 0j
+        for r in range(nb):
+            av += ((Q2[i, j, r] * lam + Q1[i, j, r]) * lam + Q0[i, j, r]) * v[r]
+            ay += y[r] * ((Q2[i, r, j] * lam + Q1[i, r, j]) * lam + Q0[i, r, j])
+        v[j] = -av / d
+        y[j] = -ay / d
+    # y^T L' v over the arrowhead's entries (border rows, border columns, diagonal)
+    for r in range(nb):
+        for q in range(m):
+            den += y[r] * (2.0 * Q2[i, r, q] * lam + Q1[i, r, q]) * v[q]
+    for j in range(nb, m):
+        acc = (2.0 * Q2[i, j, j] * lam + Q1[i, j, j]) * v[j]
+        for q in range(nb):
+            acc += (2.0 * Q2[i, j, q] * lam + Q1[i, j, q]) * v[q]
+        den += y[j] * acc
+    return den
+
+
+@numba.njit(**_JIT)
 def _start_vector(Q2, Q1, Q0, i, lam, v, L, dL, J, piv, m):
     """One inverse-iteration step at an (accurate) eigenvalue: v ~ Lambda(lam)^-1 1."""
     _pencil(Q2, Q1, Q0, i, lam, L, dL, m)
@@ -213,7 +336,7 @@ def _pendulum(v, sel, w, out):
 
 @numba.njit(**_JIT)
 def _follow(Q2, Q1, Q0, F, anchors, lam0, w, sel, step, rho, iso, values, residues, arrive,
-            safe, iters, b0, b1):
+            safe, iters, b0, b1, nb):
     # blocks b0 .. b1 - 1 (disjoint point rows for disjoint block ranges: a shared anchor is
     # written by the block it begins)
     n, m = Q2.shape[0], Q2.shape[1]
@@ -240,40 +363,63 @@ def _follow(Q2, Q1, Q0, F, anchors, lam0, w, sel, step, rho, iso, values, residu
         ok = True
         for i in range(a0, a1 + 1):
             for t in range(k):
-                if i == a0:
-                    lam[t] = lam0[blk, t]
-                    _start_vector(Q2, Q1, Q0, i, lam[t], V[t], L, dL, J, piv, m)
-                    cidx[t] = _largest(V[t], m)
-                    _normalise(V[t], cidx[t], m)
-                else:
-                    c = cidx[t]
-                    if 2.0 * _abs1(V1[t, c]) < _abs1(V1[t, _largest(V1[t], m)]):
-                        c = cidx[t] = _largest(V1[t], m)
-                        _normalise(V1[t], c, m)
-                        _normalise(V2[t], c, m)
-                    if i == a0 + 1:
+                if nb < m:                      # arrowhead pencil: Newton on det
+                    if i == a0:
+                        lam[t] = lam0[blk, t]
+                    elif i == a0 + 1:
                         lam[t] = lam1[t]
-                        for r in range(m):
-                            V[t, r] = V1[t, r]
-                    else:                       # linear extrapolation of the eigenpair
+                    else:
                         lam[t] = 2.0 * lam1[t] - lam2[t]
+                    lt, it, conv, _ = _arrow_newton(Q2, Q1, Q0, i, lam[t], nb, m, J, L,
+                                                     dL, piv, b, MAXIT)
+                    iters[0] += it
+                    lam[t] = lt
+                    ok &= conv
+                    if ns or (na and (i < a1 or blk == B - 1)):
+                        # the vectors at the converged eigenvalue (the residue's accuracy)
+                        _schur(Q2, Q1, Q0, i, lt, nb, m, dL, L, b)
+                        den = _arrow_vectors(Q2, Q1, Q0, i, lt, nb, m, dL, V[t], y)
+                    if na and (i < a1 or blk == B - 1):
+                        for a in range(na):
+                            acc = 0j
+                            for r in range(m):
+                                acc += y[r] * F[i, r, a]
+                            residues[i, t, a] = V[t, 0] * acc / den
+                else:
+                    if i == a0:
+                        lam[t] = lam0[blk, t]
+                        _start_vector(Q2, Q1, Q0, i, lam[t], V[t], L, dL, J, piv, m)
+                        cidx[t] = _largest(V[t], m)
+                        _normalise(V[t], cidx[t], m)
+                    else:
+                        c = cidx[t]
+                        if 2.0 * _abs1(V1[t, c]) < _abs1(V1[t, _largest(V1[t], m)]):
+                            c = cidx[t] = _largest(V1[t], m)
+                            _normalise(V1[t], c, m)
+                            _normalise(V2[t], c, m)
+                        if i == a0 + 1:
+                            lam[t] = lam1[t]
+                            for r in range(m):
+                                V[t, r] = V1[t, r]
+                        else:                       # linear extrapolation of the eigenpair
+                            lam[t] = 2.0 * lam1[t] - lam2[t]
+                            for r in range(m):
+                                V[t, r] = 2.0 * V1[t, r] - V2[t, r]
+                    lt, it, conv = _newton(Q2, Q1, Q0, i, lam[t], V[t], cidx[t], L, dL, J, piv,
+                                           b, m, MAXIT)
+                    iters[0] += it
+                    lam[t] = lt
+                    ok &= conv
+                    if na and (i < a1 or blk == B - 1):
                         for r in range(m):
-                            V[t, r] = 2.0 * V1[t, r] - V2[t, r]
-                lt, it, conv = _newton(Q2, Q1, Q0, i, lam[t], V[t], cidx[t], L, dL, J, piv,
-                                       b, m, MAXIT)
-                iters[0] += it
-                lam[t] = lt
-                ok &= conv
-                if na and (i < a1 or blk == B - 1):
-                    for r in range(m):
-                        y[r] = 0j
-                    y[cidx[t]] = 1.0
-                    _solve_h(J, piv, y, m)
-                    for a in range(na):
-                        acc = 0j
-                        for r in range(m):
-                            acc += np.conj(y[r]) * F[i, r, a]
-                        residues[i, t, a] = V[t, 0] * acc
+                            y[r] = 0j
+                        y[cidx[t]] = 1.0
+                        _solve_h(J, piv, y, m)
+                        for a in range(na):
+                            acc = 0j
+                            for r in range(m):
+                                acc += np.conj(y[r]) * F[i, r, a]
+                            residues[i, t, a] = V[t, 0] * acc
                 if ns:
                     _pendulum(V[t], sel, w[i], sig[t])
             # safety of the step into point i
@@ -323,6 +469,28 @@ def _cost(sp, lp, sc, lc, ns):
     return (1.0 - mac) + abs(lc - lp) / max(abs(lp), 1e-300)
 
 
+def _border(Q2, Q1, Q0, theta):
+    """Border size and coordinate order (None: unchanged) making every pencil an arrowhead: the
+    coordinates after the border are coupled to each other by no entry of any point.  The
+    border is chosen greedily (most couplings first), holds coordinate 0 when ``theta`` (the
+    residue's output) and first; at most ``MAX_BORDER`` (else the dense Newton: nb = m)."""
+    m = Q2.shape[1]
+    off = np.any((Q2 != 0) | (Q1 != 0) | (Q0 != 0), axis=0) & ~np.eye(m, dtype=bool)
+    border = [0] if theta else []
+    rest = [j for j in range(m) if j not in border]
+    while True:
+        sub = off[np.ix_(rest, rest)]
+        if not sub.any() or len(border) > MAX_BORDER:
+            break
+        j = rest[int(np.argmax(sub.sum(axis=0) + sub.sum(axis=1)))]
+        border.append(j)
+        rest.remove(j)
+    if not border or len(border) > MAX_BORDER or not rest:
+        return m, None
+    order = np.array(border + rest)
+    return len(border), (None if np.array_equal(order, np.arange(m)) else order)
+
+
 def follow(Q2, Q1, Q0, F, anchors, lam0, *, w=None, sel=None, step=0.02, rho=0.3, iso=1e-6):
     """Tracked eigenvalues of the pencils ``Q2 s^2 + Q1 s + Q0`` (n, m, m) from anchor to anchor.
 
@@ -364,6 +532,11 @@ def follow(Q2, Q1, Q0, F, anchors, lam0, *, w=None, sel=None, step=0.02, rho=0.3
     residues = np.full((n, k, F.shape[2]), np.nan + 0j)
     arrive = np.empty((B, k), complex)
     safe = np.empty(B, bool)
+    nb, order = _border(Q2, Q1, Q0, F.shape[2] > 0)
+    if order is not None:
+        Q2, Q1, Q0 = (Q[:, order][:, :, order] for Q in (Q2, Q1, Q0))
+        F, w = F[:, order], w[:, order]
+        sel = np.argsort(order)[sel]
     args = [np.require(x, float, ["C", "W"]) for x in (Q2, Q1, Q0, F)]
     args += [np.require(anchors, np.int64, ["C", "W"]), lam0, np.require(w, float, ["C", "W"]),
              np.require(sel, np.int64, ["C", "W"]), float(step), float(rho), float(iso),
@@ -374,7 +547,7 @@ def follow(Q2, Q1, Q0, F, anchors, lam0, *, w=None, sel=None, step=0.02, rho=0.3
     iters = np.zeros((edges.size - 1, 1), np.int64)
 
     def chunk(c):
-        _follow(*args, iters[c], edges[c], edges[c + 1])
+        _follow(*args, iters[c], edges[c], edges[c + 1], nb)
 
     if edges.size > 2:
         map_threads(chunk, range(edges.size - 1))
