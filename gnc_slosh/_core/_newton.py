@@ -542,7 +542,8 @@ def follow(Q2, Q1, Q0, F, anchors, lam0, *, w=None, sel=None, step=0.02, rho=0.3
              np.require(sel, np.int64, ["C", "W"]), float(step), float(rho), float(iso),
              values, residues, arrive, safe]
     # ranges of blocks on the worker threads (the kernel releases the GIL)
-    nch = min(4 * worker_threads(), n // _MIN_POINTS, B)
+    threads = worker_threads()
+    nch = 1 if threads == 1 else min(4 * threads, n // _MIN_POINTS, B)
     edges = np.linspace(0, B, max(nch, 1) + 1).astype(int)
     iters = np.zeros((edges.size - 1, 1), np.int64)
 

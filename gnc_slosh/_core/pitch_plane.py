@@ -369,22 +369,29 @@ def _householder_rows(f, X):
 
 
 def _theta_zero_pencil(M, D, K, f):
-    r"""Quadratic pencil ``Mr s^2 + Dr s + Kr`` (..., N-1, N-1) of the theta/delta zeros (see
-    :func:`theta_zeros`), the regularity flag and :math:`\mu = e_\theta^T M^{-1} f`."""
+    """Quadratic pencil ``Mr s^2 + Dr s + Kr`` (..., N-1, N-1) of the theta/delta zeros (see
+    :func:`theta_zeros`)."""
     n = M.shape[-1] - 1
     WX = _householder_rows(f, np.concatenate([M[..., :, 1:], D[..., :, 1:], K[..., :, 1:]],
                                              axis=-1))
-    Mr, Dr, Kr = WX[..., :n], WX[..., n:2 * n], WX[..., 2 * n:]
-    sol = np.linalg.solve(M, np.stack([f, np.abs(f)], axis=-1))
-    mu = sol[..., 0, 0]
-    scale = np.abs(sol[..., 0, 1])
-    regular = np.abs(mu) > 1e-12 * np.where(scale > 0, scale, 1.0)
-    return Mr, Dr, Kr, regular, mu
+    return WX[..., :n], WX[..., n:2 * n], WX[..., 2 * n:]
+
+
+def _theta_gain(M, F):
+    r"""Instantaneous :math:`\ddot\theta` per unit input :math:`\mu = e_\theta^T M^{-1} f` of each
+    column ``f`` of ``F`` (..., N, m) -> (..., m), 1/s^2, and whether it is regular (not zero
+    to rounding: above 1e-12 times :math:`e_\theta^T M^{-1}|f|`)."""
+    m = F.shape[-1]
+    sol = np.linalg.solve(M, np.concatenate([F, np.abs(F)], axis=-1))
+    mu = sol[..., 0, :m]
+    scale = np.abs(sol[..., 0, m:])
+    return mu, np.abs(mu) > 1e-12 * np.where(scale > 0, scale, 1.0)
 
 
 def _theta_zero_problem(M, D, K, f):
     """Companion matrix of the theta/delta zero dynamics and the regularity flag."""
-    Mr, Dr, Kr, regular, _ = _theta_zero_pencil(M, D, K, f)
+    Mr, Dr, Kr = _theta_zero_pencil(M, D, K, f)
+    regular = _theta_gain(M, f[..., None])[1][..., 0]
     n = Mr.shape[-1]
     Msafe = np.where(regular[..., None, None], Mr, np.eye(n))
     sol = np.linalg.solve(Msafe, np.concatenate([Kr, Dr], axis=-1))

@@ -131,11 +131,8 @@ class _Run:
     def __init__(self, M, D, K, F, ns, cols):
         self.M, self.D, self.K, self.F, self.ns, self.cols = M, D, K, F, ns, cols
         n, N = M.shape[:2]
-        Fc = F[..., list(cols)]
-        sol = np.linalg.solve(M, np.concatenate([Fc, np.abs(Fc)], axis=-1))
-        self.mu = sol[:, 0, :len(cols)]                                # (n, n_a), 1/s^2
-        scale = np.abs(sol[:, 0, len(cols):])
-        self.regular = list((np.abs(self.mu) > 1e-12 * np.where(scale > 0, scale, 1.0)).T)
+        self.mu, regular = _pp._theta_gain(M, F[..., list(cols)])        # (n, n_a), 1/s^2
+        self.regular = list(regular.T)
         self.lam = np.full((n, 2 * N), np.nan + 0j)
         self.zl = [np.full((n, 2 * N - 2), np.nan + 0j) for _ in cols]
 
@@ -263,7 +260,7 @@ def _zero_sets(run, q, stride):
         out[a][q[anchors]] = za[a]
         if anchors.size < 2:
             continue
-        Mr, Dr, Kr, _, _ = _pp._theta_zero_pencil(run.M[q], run.D[q], run.K[q], run.F[q][..., c])
+        Mr, Dr, Kr = _pp._theta_zero_pencil(run.M[q], run.D[q], run.K[q], run.F[q][..., c])
         Z, _, zarr, ok, _ = _newton.follow(Mr, Dr, Kr, np.zeros(Mr.shape[:2] + (0,)), anchors,
                                            za[a][:-1], **_thresholds())
         same, _ = _one_to_one(zarr, za[a][1:])
