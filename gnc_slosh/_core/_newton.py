@@ -335,10 +335,11 @@ def _pendulum(v, sel, w, out):
 
 
 @numba.njit(**_JIT)
-def _follow(Q2, Q1, Q0, F, anchors, lam0, w, sel, step, rho, iso, values, residues, arrive,
-            safe, iters, b0, b1, nb):
-    # blocks b0 .. b1 - 1 (disjoint point rows for disjoint block ranges: a shared anchor is
-    # written by the block it begins)
+def _follow(Q2, Q1, Q0, F, anchors, ends, shared, lam0, w, sel, step, rho, iso, values,
+             residues, arrive, safe, iters, b0, b1, nb):
+    # blocks b0 .. b1 - 1, block b from anchors[b] to ends[b] (disjoint point rows for
+    # disjoint block ranges: where blocks are ``shared`` ends[b] = anchors[b + 1] is written
+    # by the block it begins)
     n, m = Q2.shape[0], Q2.shape[1]
     B, k = lam0.shape
     na = F.shape[2]
@@ -359,7 +360,8 @@ def _follow(Q2, Q1, Q0, F, anchors, lam0, w, sel, step, rho, iso, values, residu
     sig = np.empty((k, ns), np.complex128)
     sig1 = np.empty((k, ns), np.complex128)
     for blk in range(b0, b1):
-        a0, a1 = anchors[blk], anchors[blk + 1]
+        a0, a1 = anchors[blk], ends[blk]
+        own_end = blk == B - 1 or not shared
         ok = True
         for i in range(a0, a1 + 1):
             for t in range(k):
@@ -375,11 +377,11 @@ def _follow(Q2, Q1, Q0, F, anchors, lam0, w, sel, step, rho, iso, values, residu
                     iters[0] += it
                     lam[t] = lt
                     ok &= conv
-                    if ns or (na and (i < a1 or blk == B - 1)):
+                    if ns or (na and (i < a1 or own_end)):
                         # the vectors at the converged eigenvalue (the residue's accuracy)
                         _schur(Q2, Q1, Q0, i, lt, nb, m, dL, L, b)
                         den = _arrow_vectors(Q2, Q1, Q0, i, lt, nb, m, dL, V[t], y)
-                    if na and (i < a1 or blk == B - 1):
+                    if na and (i < a1 or own_end):
                         for a in range(na):
                             acc = 0j
                             for r in range(m):
@@ -410,7 +412,7 @@ def _follow(Q2, Q1, Q0, F, anchors, lam0, w, sel, step, rho, iso, values, residu
                     iters[0] += it
                     lam[t] = lt
                     ok &= conv
-                    if na and (i < a1 or blk == B - 1):
+                    if na and (i < a1 or own_end):
                         for r in range(m):
                             y[r] = 0j
                         y[cidx[t]] = 1.0
@@ -453,7 +455,7 @@ def _follow(Q2, Q1, Q0, F, anchors, lam0, w, sel, step, rho, iso, values, residu
                     V1[t, r] = V[t, r]
                 for q in range(ns):
                     sig1[t, q] = sig[t, q]
-                if i < a1 or blk == B - 1:
+                if i < a1 or own_end:
                     values[i, t] = lam[t]
                 if i == a1:
                     arrive[blk, t] = lam[t]
@@ -491,7 +493,8 @@ def _border(Q2, Q1, Q0, theta):
     return len(border), (None if np.array_equal(order, np.arange(m)) else order)
 
 
-def follow(Q2, Q1, Q0, F, anchors, lam0, *, w=None, sel=None, step=0.02, rho=0.3, iso=1e-6):
+def follow(Q2, Q1, Q0, F, anchors, lam0, *, ends=None, w=None, sel=None, step=0.02, rho=0.3,
+           iso=1e-6):
     """Tracked eigenvalues of the pencils ``Q2 s^2 + Q1 s + Q0`` (n, m, m) from anchor to anchor.
 
     Parameters
@@ -500,8 +503,9 @@ def follow(Q2, Q1, Q0, F, anchors, lam0, *, w=None, sel=None, step=0.02, rho=0.3
         Real pencil coefficients at consecutive points.
     F : ndarray, shape (n, m, n_a)
         Input columns whose residues of ``e_0^T Lambda^-1 f`` are wanted (``n_a`` may be 0).
-    anchors : ndarray of int, shape (B + 1,)
-        Increasing point indices; block ``b`` runs from ``anchors[b]`` to ``anchors[b + 1]``.
+    anchors : ndarray of int, shape (B + 1,), or (B,) with ``ends``
+        Increasing point indices; block ``b`` runs from ``anchors[b]`` to ``anchors[b + 1]``
+        (sharing it with block ``b + 1``), or to ``ends[b]`` (shape (B,), separate blocks).
     lam0 : ndarray of complex, shape (B, k)
         The tracked eigenvalues at the first anchor of each block (accurate: from an
         eigen-decomposition).
@@ -538,7 +542,11 @@ def follow(Q2, Q1, Q0, F, anchors, lam0, *, w=None, sel=None, step=0.02, rho=0.3
         F, w = F[:, order], w[:, order]
         sel = np.argsort(order)[sel]
     args = [np.require(x, float, ["C", "W"]) for x in (Q2, Q1, Q0, F)]
-    args += [np.require(anchors, np.int64, ["C", "W"]), lam0, np.require(w, float, ["C", "W"]),
+    shared = ends is None
+    anchors = np.asarray(anchors, np.int64)
+    starts, ends = (anchors[:-1], anchors[1:]) if shared else (anchors, np.asarray(ends))
+    args += [np.require(starts, np.int64, ["C", "W"]), np.require(ends, np.int64, ["C", "W"]),
+             shared, lam0, np.require(w, float, ["C", "W"]),
              np.require(sel, np.int64, ["C", "W"]), float(step), float(rho), float(iso),
              values, residues, arrive, safe]
     # ranges of blocks on the worker threads (the kernel releases the GIL)

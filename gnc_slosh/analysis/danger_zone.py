@@ -27,7 +27,8 @@ from .._validate import MAX_MODES_PER_TANK, MAX_POINTS, check_count, check_real,
 from ..errors import InputError
 from ..models.stack import PitchPlaneStack, pitch_plane_models
 from ..properties import frozen_time_properties
-from ._continuation import tracked_analysis
+from .._core import _newton
+from ._continuation import _thresholds, tracked_analysis
 
 if TYPE_CHECKING:
     from ..description import Vehicle
@@ -403,58 +404,88 @@ def _locate(vehicle, actuators, t_lo, t_hi, coupled, a_idx, s_idx, lo_state, see
     """
     lo, hi = t_lo.copy(), t_hi.copy()
     n = lo.size
-    pole, vec = seed[0].copy(), seed[1].copy()
+    pole, vec, allp, lab = (x.copy() for x in seed)
     cp = np.flatnonzero(coupled)
     used = np.unique(a_idx[cp])                     # actuators with a coupled bracket
-    a_sub = np.searchsorted(used, a_idx[cp])
+    a_sub = np.zeros(n, int)
+    a_sub[cp] = np.searchsorted(used, a_idx[cp])
+    cols = [0 if actuators[a] == "tvc" else 1 for a in used]
     # the levels of a bisection to tol / 2, SECTIONS (a power of 2) at a time: the final
     # bracket is the bisection's (the same dyadic sub-interval of the scan bracket)
     levels = int(np.ceil(np.log2(max(float(np.max(hi - lo)), tol) / tol))) + 1
     per = int(np.log2(SECTIONS))
     plan = [SECTIONS] * (levels // per) + ([2 ** (levels % per)] if levels % per else [])
+    followed = np.zeros(n, bool)      # brackets whose tracked pole came by continuation
 
     def nearest(p, v, cand_p, cand_v):
         d = _mode_distance(p[:, None], v[:, None, :], cand_p, cand_v)
         return np.argmin(d[:, 0, :], axis=1)
 
     for K in plan:
-        t = lo[:, None] + (hi - lo)[:, None] * (np.arange(1, K) / K)    # (n, K - 1)
+        # each bracket's lower end and interior points (n, K): the rule needs the interior, the
+        # continuation of the coupled verdict starts at the lower end
+        t = lo[:, None] + (hi - lo)[:, None] * (np.arange(K) / K)
         props = frozen_time_properties(vehicle, t.ravel())
+        t = t[:, 1:]
         state = np.zeros((n, K - 1), bool)
-        act = props.slosh_active.reshape(n, K - 1, -1)
-        xm = props.slosh_x_mass.reshape(n, K - 1, -1)
-        xcg = props.x_cg.reshape(n, K - 1)
+        act = props.slosh_active.reshape(n, K, -1)
+        xm = props.slosh_x_mass.reshape(n, K, -1)[:, 1:]
+        xcg = props.x_cg.reshape(n, K)[:, 1:]
         rule = np.flatnonzero(~coupled)
         if rule.size:
             for a, name in enumerate(actuators):
                 r = rule[a_idx[rule] == a]
                 if not r.size:
                     continue
-                xa = (props.x_tvc if name == "tvc" else props.x_fin).reshape(n, K - 1)[r]
-                xp = _pp.percussion_station(props.mass.reshape(n, K - 1)[r], xcg[r],
-                                            props.inertia.reshape(n, K - 1)[r], xa)
+                xa = (props.x_tvc if name == "tvc" else props.x_fin).reshape(n, K)[r, 1:]
+                xp = _pp.percussion_station(props.mass.reshape(n, K)[r, 1:], xcg[r],
+                                            props.inertia.reshape(n, K)[r, 1:], xa)
                 m = xm[r, :, s_idx[r]]
-                state[r] = ((m - xcg[r]) * (m - xp) < 0) & act[r, :, s_idx[r]]
-        if cp.size:
-            sub = _take_props(props, (cp[:, None] * (K - 1) + np.arange(K - 1)).ravel())
+                state[r] = ((m - xcg[r]) * (m - xp) < 0) & act[r, 1:, s_idx[r]]
+        # coupled brackets with one active-mode pattern that holds the tracked mode: followed
+        # by continuation; the others (and those where it is unsafe) by the reference
+        uniform = (act == act[:, :1]).all(axis=(1, 2)) & act[np.arange(n), 0, lab]
+        fall = cp[~uniform[cp]]
+        for pattern in np.unique(act[cp[uniform[cp]], 0], axis=0):
+            br = cp[uniform[cp] & (act[cp, 0] == pattern).all(axis=1)]
+            ok, vals, st = _follow_brackets(props, br, K, pattern, allp[br], lab[br], cols,
+                                            a_sub[br])
+            good = br[ok]
+            state[good] = st[ok]
+            changed = st[ok] != lo_state[good, None]
+            first = np.where(changed.any(axis=1), np.argmax(changed, axis=1), K - 1)
+            modes = np.flatnonzero(pattern)
+            # at the new lower end: interior point first - 1 (vals[:, 0] is the lower end)
+            allp[np.ix_(good, modes)] = vals[ok, first]
+            followed[good] = True
+            fall = np.concatenate([fall, br[~ok]])
+        if fall.size:
+            fall = np.sort(fall)
+            sub = _take_props(props, (fall[:, None] * K + np.arange(1, K)).ravel())
             res = frozen_time_analysis(sub, [actuators[a] for a in used])  # bracketed only
             bad = (res.ind_coupled > 0) & res.defined
-            shp = (cp.size, K - 1)
+            shp = (fall.size, K - 1)
             P = res.pole.reshape(shp + res.pole.shape[1:])
             V = res.pole_vectors.reshape(shp + res.pole_vectors.shape[1:])
             B = bad.reshape(shp + bad.shape[1:])
-            p_c, v_c = pole[cp], vec[cp]
-            rows = np.arange(cp.size)
-            same_so_far = np.ones(cp.size, bool)
+            # a pole that came by continuation is matched by its value (no pendulum vector)
+            p_c = np.where(followed[fall], allp[fall, lab[fall]], pole[fall])
+            v_c = np.where(followed[fall][:, None], 0.0, vec[fall])
+            ap_c, lab_c = allp[fall], lab[fall]
+            rows = np.arange(fall.size)
+            same_so_far = np.ones(fall.size, bool)
             for j in range(K - 1):
                 jm = nearest(p_c, v_c, P[:, j], V[:, j])
-                st = B[rows, j, a_sub, jm]
-                state[cp, j] = st
-                keep = same_so_far & (st == lo_state[cp])
+                st = B[rows, j, a_sub[fall], jm]
+                state[fall, j] = st
+                keep = same_so_far & (st == lo_state[fall])
                 p_c = np.where(keep, P[rows, j, jm], p_c)
                 v_c = np.where(keep[:, None], V[rows, j, jm], v_c)
+                ap_c = np.where(keep[:, None], P[:, j], ap_c)
+                lab_c = np.where(keep, jm, lab_c)
                 same_so_far = keep
-            pole[cp], vec[cp] = p_c, v_c
+            pole[fall], vec[fall], allp[fall], lab[fall] = p_c, v_c, ap_c, lab_c
+            followed[fall] = False
         changed = state != lo_state[:, None]
         any_c = changed.any(axis=1)
         first = np.where(any_c, np.argmax(changed, axis=1), K - 1)
@@ -462,6 +493,8 @@ def _locate(vehicle, actuators, t_lo, t_hi, coupled, a_idx, s_idx, lo_state, see
         new_lo = np.where(first > 0, t[rr, np.maximum(first - 1, 0)], lo)
         new_hi = np.where(first < K - 1, t[rr, np.minimum(first, K - 2)], hi)
         lo, hi = new_lo, new_hi
+    pole = np.where(followed, allp[np.arange(n), lab], pole)
+    vec = np.where(followed[:, None], 0.0, vec)
     mid = 0.5 * (lo + hi)
     ends = _evaluate(vehicle, np.concatenate([lo, hi, mid]), actuators)
     act = ends["props"].slosh_active
@@ -472,6 +505,33 @@ def _locate(vehicle, actuators, t_lo, t_hi, coupled, a_idx, s_idx, lo_state, see
         jh = nearest(pole[cp], vec[cp], er.pole[n:2 * n][cp], er.pole_vectors[n:2 * n][cp])
         ok[cp] = (er.defined[:n][cp, a_idx[cp], jl] & er.defined[n:2 * n][cp, a_idx[cp], jh])
     return mid, ok, _take_ev(ends, np.arange(2 * n, 3 * n))
+
+
+def _follow_brackets(props, br, K, pattern, allp, lab, cols, a_sub):
+    """The coupled verdict of the tracked mode at the interior points of brackets ``br``, whose
+    K points (lower end first) in ``props`` all have the active modes ``pattern``: every active
+    pole followed from the lower end (:func:`gnc_slosh._core._newton.follow`, residues from
+    the eigenvectors).  Returns per bracket whether continuation was safe, the followed poles
+    (k, K, ns) and the bad states at the interior points (k, K - 1)."""
+    modes = np.flatnonzero(pattern)
+    rows = (br[:, None] * K + np.arange(K)).ravel()
+    stack = pitch_plane_models(_take_props(props, rows))
+    (grp,) = stack.groups
+    M, D, Kk, F = grp.second_order()
+    Fc = F[..., cols]
+    starts = np.arange(br.size) * K
+    w = np.sqrt(np.abs(np.diagonal(M, axis1=-2, axis2=-1)))
+    vals, res, _, ok, _ = _newton.follow(M, D, Kk, Fc, starts, allp[:, modes],
+                                         ends=starts + K - 1, w=w,
+                                         sel=np.arange(2, 2 + modes.size), **_thresholds())
+    mu, regular = _pp._theta_gain(M, Fc)
+    jj = np.searchsorted(modes, lab)
+    k = np.arange(br.size)
+    r = res.reshape(br.size, K, modes.size, len(cols))[k, :, jj, a_sub]           # (k, K)
+    g = mu.reshape(br.size, K, len(cols))[k, :, a_sub]
+    reg = regular.reshape(br.size, K, len(cols))[k, :, a_sub]
+    bad = (np.sign(g) * r.imag > 0) & reg
+    return ok, vals.reshape(br.size, K, modes.size), bad[:, 1:]
 
 
 def _warn_zero_lever_arm(props, act) -> None:
@@ -559,15 +619,18 @@ class _References:
 
 def _seeds(refs, n_s, i, s, coupled):
     """Pole and pendulum vector of tracked mode ``s`` at scan points ``i`` (search seeds of
-    the coupled brackets; zeros for the others)."""
+    the coupled brackets; zeros for the others), every pole there (n, n_s) and the index of
+    the tracked mode's among them."""
     pole, vec = np.zeros(i.size, complex), np.zeros((i.size, n_s), complex)
+    allp, lab = np.zeros((i.size, n_s), complex), np.zeros(i.size, int)
     c = np.flatnonzero(coupled)
     if c.size:
         rp, rv, j = refs.at(i[c])
         jj = j[np.arange(c.size), s[c]]
         pole[c] = rp[np.arange(c.size), jj]
         vec[c] = rv[np.arange(c.size), jj]
-    return pole, vec
+        allp[c], lab[c] = rp, jj
+    return pole, vec, allp, lab
 
 
 def _take_ev(ev, idx):
