@@ -1,7 +1,14 @@
 """Continuation of slosh poles and zeros (issue 17): equal to the eigen-decomposition reference
 (``_track(frozen_time_analysis(...))``) on both bundled vehicles, with modes freezing, on random
-perturbations of them, and when continuation is forced to fail (two modes colliding)."""
+perturbations of them, and when continuation is forced to fail (two modes colliding); and the
+whole danger-zone job equal to its exact path (reference scan and reference multisection).
 
+Tolerances: poles and zero moduli 1e-9 relative (Newton converges to about 1e-13 here, LAPACK's
+eigenvalues of these well-separated modes agree to about 1e-14); verdicts exactly equal;
+crossing times 1e-6 s (both paths bisect the same dyadic brackets to tol = 1e-9 s, so equal
+verdicts at the bisection points give equal times)."""
+
+import importlib
 from dataclasses import replace
 from pathlib import Path
 
@@ -14,6 +21,8 @@ from gnc_slosh.analysis.danger_zone import _track, frozen_time_analysis
 from gnc_slosh.models.stack import pitch_plane_models
 from gnc_slosh.properties import frozen_time_properties
 
+# the module (gnc_slosh.analysis re-exports the function under the same name)
+dz = importlib.import_module("gnc_slosh.analysis.danger_zone")
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -29,6 +38,7 @@ def _compare(v, n):
     ref = _track({"props": props, "analysis": frozen_time_analysis(stack, acts)})["analysis"]
     got = C.tracked_analysis(stack, acts)
     np.testing.assert_allclose(got["pole"], ref.pole, rtol=1e-9, atol=0)
+    # the zeros are reported where they are asked for (all points by default)
     for key in ("omega_pole", "omega_zero"):
         np.testing.assert_allclose(got[key][ref.defined], getattr(ref, key)[ref.defined],
                                    rtol=1e-9)
@@ -41,21 +51,29 @@ def _compare(v, n):
 @pytest.mark.parametrize("name", ["demonstrator", "expendable"])
 def test_continuation_equals_reference(name, frozen):
     got = _compare(_vehicle(name, frozen), 1500)
-    assert got["n_reference"] < 1500 or name == "expendable"
+    assert got["n_reference"] < 1500
 
 
 def _perturbed(v, rng):
-    """The vehicle with its tanks' radii and the trajectory's thrust scaled at random."""
-    tanks = tuple(replace(t, radius=t.radius * rng.uniform(1.0, 1.2)) for t in v.tanks)
+    """The vehicle with its tanks' radii, stations and damping, the structure's inertia and CG
+    and the trajectory's thrust changed at random."""
+    tanks = tuple(replace(t, radius=t.radius * rng.uniform(1.0, 1.2),
+                          bottom_station=t.bottom_station + rng.uniform(-0.5, 0.5),
+                          damping_ratio=None if t.damping_ratio is None
+                          else t.damping_ratio * rng.uniform(0.5, 2.0)) for t in v.tanks)
+    st = replace(v.structure, inertia=v.structure.inertia * rng.uniform(0.8, 1.2),
+                 station_cg=v.structure.station_cg + rng.uniform(-0.5, 0.5))
     traj = replace(v.trajectory, thrust=v.trajectory.thrust * rng.uniform(0.9, 1.1))
-    return replace(v, tanks=tanks, trajectory=traj)
+    return replace(v, tanks=tanks, structure=st, trajectory=traj)
 
 
-@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("seed", range(5))
 def test_continuation_equals_reference_on_perturbed_vehicles(seed):
+    """50 perturbed vehicles (5 x 5 of each), 150 points each."""
     rng = np.random.default_rng(seed)
-    for name in ("demonstrator", "expendable"):
-        _compare(_perturbed(_vehicle(name), rng), 400)
+    for _ in range(5):
+        for name in ("demonstrator", "expendable"):
+            _compare(_perturbed(_vehicle(name), rng), 150)
 
 
 def test_forced_collision_falls_back(monkeypatch):
@@ -64,6 +82,16 @@ def test_forced_collision_falls_back(monkeypatch):
     monkeypatch.setattr(C, "ISO", 10.0)
     got = _compare(_vehicle("demonstrator"), 300)
     assert got["n_reference"] >= 300
+    assert got["n_zero_reference"] >= 300
+
+
+def test_close_modes_fall_back():
+    """The expendable's LOX and RP-1 modes are about 2e-4 apart in frequency (tanks of equal
+    radius): where continuation cannot tell them apart the blocks fall back, and the results
+    still equal the reference."""
+    got = _compare(_vehicle("expendable"), 1500)
+    anchors = 1500 // 32 + 2
+    assert got["n_reference"] > anchors
 
 
 def test_collision_detected():
@@ -84,3 +112,83 @@ def test_collision_detected():
     assert safe.tolist() == [True, False, True]
     ok = np.r_[0:25, 60:101]
     np.testing.assert_allclose(vals[ok], 1j * np.sqrt(w2[ok]), rtol=1e-12)
+
+
+# --- the whole job against its exact path ----------------------------------------------------
+
+
+def _exact_path(monkeypatch):
+    """danger_zone's exact path: the reference scan (eigen-decompositions and ``_track`` at
+    every point) and the reference multisection of every coupled bracket."""
+    def scan(vehicle, times, actuators, zero_rows=None):
+        return _track(dz._evaluate(vehicle, times, actuators))
+
+    def brackets(props, br, K, pattern, allp, lab, cols, a_sub):
+        ns = int(np.sum(pattern))
+        return (np.zeros(br.size, bool), np.zeros((br.size, K, ns), complex),
+                np.zeros((br.size, K - 1), bool))
+
+    monkeypatch.setattr(dz, "_scan_evaluate", scan)
+    monkeypatch.setattr(dz, "_follow_brackets", brackets)
+
+
+def _same_job(v, monkeypatch, **kw):
+    got = dz.danger_zone(v, **kw)
+    with monkeypatch.context() as m:
+        _exact_path(m)
+        ref = dz.danger_zone(v, **kw)
+    key = lambda c: (c.kind, c.actuator, c.mode, c.entering, c.event)  # noqa: E731
+    assert [key(c) for c in got.crossings] == [key(c) for c in ref.crossings]
+    np.testing.assert_allclose([c.time for c in got.crossings],
+                               [c.time for c in ref.crossings], rtol=0, atol=1e-6)
+    assert [(i.kind, i.actuator, i.mode) for i in got.intervals] == [
+        (i.kind, i.actuator, i.mode) for i in ref.intervals]
+    assert got.t.shape == ref.t.shape
+    # the verdict of a mode at its own crossing (the middle of a bracket 1e-9 s wide around a
+    # sign change) is either; the two paths' residues differ in the last bits there
+    edge = np.zeros(got.stable.shape, bool)
+    for c in got.crossings:
+        k = np.flatnonzero(got.t == c.time)
+        edge[k, got.actuators.index(c.actuator), got.modes.index(c.mode)] = True
+    for f in ("stable", "defined", "rule_stable"):
+        assert np.array_equal(getattr(got, f)[~edge], getattr(ref, f)[~edge]), f
+    assert np.array_equal(got.active, ref.active)
+    d = ref.defined
+    for f in ("omega_pole", "omega_zero"):
+        np.testing.assert_allclose(getattr(got, f)[d], getattr(ref, f)[d], rtol=1e-9)
+    return got
+
+
+@pytest.mark.parametrize("oversample", [1, 4])
+@pytest.mark.parametrize("name", ["demonstrator", "expendable"])
+def test_danger_zone_equals_exact_path(name, oversample, monkeypatch):
+    got = _same_job(_vehicle(name), monkeypatch, oversample=oversample)
+    assert got.crossings
+
+
+def test_danger_zone_equals_exact_path_modes_freezing(monkeypatch):
+    """The LH2 tank drained by 88 s: its modes freeze (state count changes) inside the scan."""
+    v = _vehicle("demonstrator")
+    m = dict(v.trajectory.propellant_mass)
+    m["LH2"] = np.maximum(m["LH2"][0] * (1 - v.trajectory.t / 88.0), 0.0)
+    v = replace(v, trajectory=replace(v.trajectory, propellant_mass=m))
+    got = _same_job(v, monkeypatch)
+    assert any(c.event == "undefined" for c in got.crossings)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_danger_zone_equals_exact_path_on_perturbed_vehicles(seed, monkeypatch):
+    """8 perturbed vehicles of the job per test (fast); the slow test below runs 1,000."""
+    rng = np.random.default_rng(100 + seed)
+    for _ in range(4):
+        for name in ("demonstrator", "expendable"):
+            _same_job(_perturbed(_vehicle(name), rng), monkeypatch, oversample=1)
+
+
+@pytest.mark.slow
+def test_danger_zone_equals_exact_path_on_1000_perturbed_vehicles(monkeypatch):
+    rng = np.random.default_rng(2017)
+    for k in range(500):
+        for name in ("demonstrator", "expendable"):
+            _same_job(_perturbed(_vehicle(name), rng), monkeypatch,
+                      oversample=1 if k % 2 else 4)
