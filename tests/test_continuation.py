@@ -192,3 +192,36 @@ def test_danger_zone_equals_exact_path_on_1000_perturbed_vehicles(monkeypatch):
         for name in ("demonstrator", "expendable"):
             _same_job(_perturbed(_vehicle(name), rng), monkeypatch,
                       oversample=1 if k % 2 else 4)
+
+
+@pytest.mark.parametrize("name", ["demonstrator", "expendable"])
+def test_kernel_paths_equal_eigen_decomposition(name, monkeypatch):
+    """Both Newton paths of the kernel (arrowhead determinant, bordered eigenpair) against
+    LAPACK: the followed slosh poles are eigenvalues of the first-order matrix to 1e-9
+    (relative), their residues those of the SVD null vectors (slosh_residues) to 1e-6
+    (relative; measured about 1e-9 on these modes, some 2e-4 apart)."""
+    from gnc_slosh._core import _newton
+    from gnc_slosh._core import pitch_plane as pp
+    v = _vehicle(name)
+    n = 400 if name == "demonstrator" else 3000     # the expendable's close modes: fine steps
+    stack = pitch_plane_models(frozen_time_properties(v, np.linspace(*v.trajectory.span, n)))
+    (grp,) = stack.groups
+    M, D, K, F = grp.second_order()
+    ns = int(np.sum(grp.modes))
+    A, _ = pp.first_order(M, D, K, F)
+    poles, lam, _ = pp._slosh_pole_assignment(M, A, ns)
+    anchors = np.arange(0, n, 40)
+    args = (M, D, K, F[..., :1], np.append(anchors, n - 1), poles[anchors])
+    kw = dict(w=np.sqrt(np.abs(np.diagonal(M, axis1=1, axis2=2))), sel=np.arange(2, 2 + ns))
+    fast = _newton.follow(*args, **kw)
+    assert _newton._border(M, D, K, True)[0] == 2
+    monkeypatch.setattr(_newton, "MAX_BORDER", 0)
+    dense = _newton.follow(*args, **kw)
+    blk = np.searchsorted(anchors, np.arange(n), side="right") - 1
+    for vals, res, _, safe, _ in (fast, dense):
+        ok = safe[blk]
+        assert ok.mean() > 0.3
+        dist = np.abs(vals[:, :, None] - lam[:, None, :]).min(axis=2) / np.abs(vals)
+        assert dist[ok].max() < 1e-9
+        ref = pp.slosh_residues(M, D, K, F[..., 0], vals)
+        np.testing.assert_allclose(res[ok, :, 0], ref[ok], rtol=1e-6)

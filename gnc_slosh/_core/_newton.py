@@ -413,6 +413,12 @@ def _follow(Q2, Q1, Q0, F, anchors, ends, shared, lam0, w, sel, step, rho, iso, 
                     lam[t] = lt
                     ok &= conv
                     if na and (i < a1 or own_end):
+                        # one more step: the factors at the converged eigenvalue (the
+                        # residue's accuracy)
+                        lt, it, _ = _newton(Q2, Q1, Q0, i, lt, V[t], cidx[t], L, dL, J, piv,
+                                            b, m, 1)
+                        iters[0] += it
+                        lam[t] = lt
                         for r in range(m):
                             y[r] = 0j
                         y[cidx[t]] = 1.0

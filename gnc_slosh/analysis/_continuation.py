@@ -102,11 +102,6 @@ def _index_of(values, pool):
     return np.argmin(np.abs(pool[..., None, :] - values[..., :, None]), axis=-1)
 
 
-def _zero_candidates(zl):
-    tiny = 1e-9 * np.maximum(np.max(np.abs(zl), axis=-1, keepdims=True), 1e-300)
-    return (zl.imag > tiny) | ((np.abs(zl.imag) <= tiny) & (zl.real >= 0))
-
-
 def _exact_track(p_raw, v_raw):
     """Continuity labels of the reference assignments at consecutive points (..., n, ns) of
     blocks of one run, starting from the labels of each block's point 0: ``P[..., l, k]`` is
