@@ -2,19 +2,29 @@ r"""Compiled continuation of eigenvalues of a stack of quadratic pencils by Newt
 
 For the pencils :math:`\Lambda_i(s) = Q_2 s^2 + Q_1 s + Q_0` at consecutive points ``i`` of a
 trajectory (``(n, m, m)`` real stacks), :func:`follow` refines ``k`` tracked eigenvalues from
-point to point: the eigenpair :math:`(\lambda, v)` solves :math:`\Lambda(\lambda)v = 0` with
-the component :math:`v_c = 1` (``c`` the largest component at the previous point), by Newton's
-method on :math:`(v_{\ne c}, \lambda)`:
+point to point, started from the linear extrapolation of the two previous points (quadratic
+convergence at a simple eigenvalue; Ruhe, *SIAM J. Numer. Anal.* 10, 1973, "Algorithms for
+the nonlinear eigenvalue problem", Secs. 2-3):
 
-.. math::  [\Lambda(\lambda)_{:, j \ne c}\;\; \Lambda'(\lambda)v]\,[\delta v_{\ne c};\,
-           \delta\lambda] = -\Lambda(\lambda)v,
+* *arrowhead* pencils (the pitch-plane model and its :math:`\theta/\delta` zero pencil: a
+  border of ``nb <= MAX_BORDER`` coordinates, the others coupled only to the border) by
+  Newton on :math:`\det\Lambda = \det S\,\prod_j d_j`, with :math:`d_j` the diagonal entries
+  and :math:`S = \Lambda_{bb} - \sum_j \Lambda_{bj}\Lambda_{jb}/d_j` the Schur complement:
+  :math:`\lambda \leftarrow \lambda - 1/(\mathrm{tr}(S^{-1}S') + \sum_j d_j'/d_j)`
+  (:math:`O(m\,nb^2)` a step); the right and left null vectors come from those of ``S``
+  (:math:`v_j = -\Lambda_{jb}v_b/d_j`, :math:`y_j = -y_b^T\Lambda_{bj}/d_j`);
+* other pencils by Newton on the eigenpair with the component :math:`v_c = 1` (``c`` the
+  largest at the block's start):
 
-started from the linear extrapolation of the two previous points (Ruhe, *SIAM J. Numer.
-Anal.* 10, 1973, "Algorithms for the nonlinear eigenvalue problem", Sec. 3; quadratic
-convergence at a simple eigenvalue).  The bordered Jacobian also gives the left eigenvector:
-:math:`J^H y = e_c` implies :math:`y^H\Lambda(\lambda) = 0`, :math:`y^H\Lambda'(\lambda)v = 1`,
-so the residue of :math:`e_0^T\Lambda(s)^{-1}f` at :math:`\lambda` is :math:`v_0\,(y^Hf)`
-(Kailath, *Linear Systems*, 1980, Sec. 6.2; no SVD, no other eigenvalue needed).
+  .. math::  [\Lambda(\lambda)_{:, j \ne c}\;\; \Lambda'(\lambda)v]\,[\delta v_{\ne c};\,
+             \delta\lambda] = -\Lambda(\lambda)v,
+
+  whose Jacobian also gives the left eigenvector: :math:`J^H y = e_c` implies
+  :math:`y^H\Lambda(\lambda) = 0`, :math:`y^H\Lambda'(\lambda)v = 1`.
+
+The residue of :math:`e_0^T\Lambda(s)^{-1}f` at a simple eigenvalue is
+:math:`v_0\,(y^Hf)/(y^H\Lambda'(\lambda)v)` (Kailath, *Linear Systems*, 1980, Sec. 6.2; no
+SVD, no other eigenvalue needed).
 
 A block (the points from one anchor to the next) is reported *unsafe* when a step of a
 tracked eigenvalue does not converge in ``MAXIT`` iterations, moves more than ``step``

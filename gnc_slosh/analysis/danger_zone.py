@@ -4,10 +4,14 @@ For every time, tank, mode and actuator: the centre of percussion, the
 pendulum hinge and mass stations, the coupled slosh pole and its paired
 :math:`\theta/\delta` zero, the coupled-model phase-stability verdict and the
 classic danger-zone rule, and the intervals during which a mode is phase
-unstable or inside the classic danger zone.  All frozen-time points are
-evaluated in one stacked kernel call (:mod:`gnc_slosh._core.pitch_plane`);
-crossings are bracketed on an oversampled grid and located by a vectorised
-bisection of a continuous indicator (five levels a round, every bracket in one call).
+unstable or inside the classic danger zone.  The coupled poles, zeros and residues of the
+scanned points are followed along the trajectory by continuation (Newton from point to point,
+eigen-decompositions at anchors and where continuation is unsafe:
+:mod:`gnc_slosh.analysis._continuation`); crossings are bracketed on an oversampled grid and
+located by a vectorised bisection of the verdict (five levels a round, every bracket in one
+call; the coupled brackets by the same continuation from their lower end).  The reference
+(eigen-decomposition at every point, :func:`frozen_time_analysis` and :func:`_track`) is kept
+and the tests check the job against it.
 """
 
 from __future__ import annotations
@@ -398,9 +402,14 @@ def _locate(vehicle, actuators, t_lo, t_hi, coupled, a_idx, s_idx, lo_state, see
     (mode ``s_idx[k]``).  Each round evaluates ``SECTIONS - 1`` interior points of every
     bracket in one call (the rule's brackets need the properties only) and keeps the first
     sub-interval over which the state changes: ``log2 SECTIONS`` steps of a bisection at a
-    time, as many as the bisection to a width at most ``tol / 2`` takes.  Returns the
-    located times (midpoints), whether the verdict was defined (mode active, actuator with
-    force) on both sides of each, and the reference evaluation (:func:`_evaluate`) there.
+    time, as many as the bisection to a width at most ``tol / 2`` takes.  A coupled bracket
+    whose points share one active-mode pattern has its poles followed from the lower end by
+    the Newton kernel (:func:`_follow_brackets`); the others, and those where continuation
+    is unsafe, get the reference analysis at the interior points, the tracked mode matched
+    by continuity of pole and pendulum vector (by pole alone when it came by continuation).
+    Returns the located times (midpoints), whether the verdict was defined (mode active,
+    actuator with force) on both sides of each, and the reference evaluation
+    (:func:`_evaluate`) there.
     """
     lo, hi = t_lo.copy(), t_hi.copy()
     n = lo.size
