@@ -94,24 +94,55 @@ def test_close_modes_fall_back():
     assert got["n_reference"] > anchors
 
 
-def test_collision_detected():
-    """Two diagonal pencils whose eigenvalues meet: i and i(1 + 1e-3 - 2e-3 x) cross at x = 0.5.
-    Newton follows each exactly where they are apart (closed form), and the block through
-    the collision is unsafe (isolation fails), the blocks clear of it are safe."""
-    from gnc_slosh._core import _newton
+def _two_modes_meeting(coupling):
+    """Arrowhead pencils s^2 I + K(x) with a border coordinate at omega = 3 coupled by
+    ``coupling`` to two pendulum-like coordinates at omega = 1 and 1 + 1e-3 - 2e-3 x, which
+    meet (veer) near x = 0.5; 101 points, x in [0, 1]."""
     x = np.linspace(0.0, 1.0, 101)
     n = x.size
-    w2 = np.stack([np.ones(n), (1.0 + 1e-3 - 2e-3 * x) ** 2], axis=1)    # omega^2
-    Q2 = np.broadcast_to(np.eye(2), (n, 2, 2)).copy()
-    Q0 = np.zeros((n, 2, 2))
-    Q0[:, 0, 0], Q0[:, 1, 1] = w2[:, 0], w2[:, 1]
+    K = np.zeros((n, 3, 3))
+    K[:, 0, 0], K[:, 1, 1], K[:, 2, 2] = 9.0, 1.0, (1.0 + 1e-3 - 2e-3 * x) ** 2
+    K[:, 0, 1:] = K[:, 1:, 0] = coupling
+    return np.broadcast_to(np.eye(3), (n, 3, 3)).copy(), np.zeros((n, 3, 3)), K
+
+
+def test_collision_detected():
+    """Two modes meeting: Newton follows each to the eigenvalues of the first-order matrix
+    (LAPACK, 1e-12 relative) where they are apart, and the block through the veering (closest
+    approach about 1e-7 relative, steps 2e-5) is unsafe, the blocks clear of it are safe."""
+    from gnc_slosh._core import _newton
+    from gnc_slosh._core import pitch_plane as pp
+    M, D, K = _two_modes_meeting(1e-3)
+    n = M.shape[0]
+    A, _ = pp.first_order(M, D, K, np.zeros((n, 3, 1)))
+    lam = np.linalg.eigvals(A)
     anchors = np.array([0, 25, 60, 100])
-    lam0 = 1j * np.sqrt(w2[anchors[:-1]])
-    vals, _, _, safe, _ = _newton.follow(Q2, np.zeros((n, 2, 2)), Q0, np.zeros((n, 2, 0)),
-                                         anchors, lam0)
+    up = np.where(lam.imag > 0, lam, np.inf)          # the two slowest upper-half-plane poles
+    lam0 = np.take_along_axis(up, np.argsort(np.abs(up), axis=1)[:, :2], axis=1)[anchors[:-1]]
+    vals, _, _, safe, _ = _newton.follow(M, D, K, np.zeros((n, 3, 0)), anchors, lam0,
+                                         w=np.ones((n, 3)), sel=np.array([1, 2]))
     assert safe.tolist() == [True, False, True]
     ok = np.r_[0:25, 60:101]
-    np.testing.assert_allclose(vals[ok], 1j * np.sqrt(w2[ok]), rtol=1e-12)
+    dist = np.abs(vals[ok][:, :, None] - lam[ok][:, None, :]).min(axis=2) / np.abs(vals[ok])
+    assert dist.max() < 1e-12
+
+
+def test_not_an_arrowhead_is_not_followed():
+    """A pencil whose non-border part is not diagonal (all three coordinates coupled, border
+    limit 1) is not followed: every block unsafe, the caller decomposes."""
+    from gnc_slosh._core import _newton
+    M, D, K = _two_modes_meeting(1e-3)
+    K[:, 1, 2] = K[:, 2, 1] = 1e-3
+    n = M.shape[0]
+    args = (M, D, K, np.zeros((n, 3, 0)), np.array([0, 50, 100]), np.array([[1j], [1j]]))
+    assert _newton._border(M, D, K, False)[0] == 2
+    old = _newton.MAX_BORDER
+    try:
+        _newton.MAX_BORDER = 1
+        _, _, _, safe, it = _newton.follow(*args)
+    finally:
+        _newton.MAX_BORDER = old
+    assert not safe.any() and it == 0
 
 
 # --- the whole job against its exact path ----------------------------------------------------
@@ -195,11 +226,11 @@ def test_danger_zone_equals_exact_path_on_1000_perturbed_vehicles(monkeypatch):
 
 
 @pytest.mark.parametrize("name", ["demonstrator", "expendable"])
-def test_kernel_paths_equal_eigen_decomposition(name, monkeypatch):
-    """Both Newton paths of the kernel (arrowhead determinant, bordered eigenpair) against
-    LAPACK: the followed slosh poles are eigenvalues of the first-order matrix to 1e-9
-    (relative), their residues those of the SVD null vectors (slosh_residues) to 1e-6
-    (relative; measured about 1e-9 on these modes, some 2e-4 apart)."""
+def test_kernel_equals_eigen_decomposition(name):
+    """The kernel against LAPACK: the followed slosh poles are eigenvalues of the first-order
+    matrix to 1e-9 (relative), their residues those of the SVD null vectors (slosh_residues,
+    another algorithm) to 1e-6 (relative; measured about 1e-9 on these modes, some 2e-4
+    apart)."""
     from gnc_slosh._core import _newton
     from gnc_slosh._core import pitch_plane as pp
     v = _vehicle(name)
@@ -211,17 +242,13 @@ def test_kernel_paths_equal_eigen_decomposition(name, monkeypatch):
     A, _ = pp.first_order(M, D, K, F)
     poles, lam, _ = pp._slosh_pole_assignment(M, A, ns)
     anchors = np.arange(0, n, 40)
-    args = (M, D, K, F[..., :1], np.append(anchors, n - 1), poles[anchors])
-    kw = dict(w=np.sqrt(np.abs(np.diagonal(M, axis1=1, axis2=2))), sel=np.arange(2, 2 + ns))
-    fast = _newton.follow(*args, **kw)
     assert _newton._border(M, D, K, True)[0] == 2
-    monkeypatch.setattr(_newton, "MAX_BORDER", 0)
-    dense = _newton.follow(*args, **kw)
-    blk = np.searchsorted(anchors, np.arange(n), side="right") - 1
-    for vals, res, _, safe, _ in (fast, dense):
-        ok = safe[blk]
-        assert ok.mean() > 0.3
-        dist = np.abs(vals[:, :, None] - lam[:, None, :]).min(axis=2) / np.abs(vals)
-        assert dist[ok].max() < 1e-9
-        ref = pp.slosh_residues(M, D, K, F[..., 0], vals)
-        np.testing.assert_allclose(res[ok, :, 0], ref[ok], rtol=1e-6)
+    vals, res, _, safe, _ = _newton.follow(
+        M, D, K, F[..., :1], np.append(anchors, n - 1), poles[anchors],
+        w=np.sqrt(np.abs(np.diagonal(M, axis1=1, axis2=2))), sel=np.arange(2, 2 + ns))
+    ok = safe[np.searchsorted(anchors, np.arange(n), side="right") - 1]
+    assert ok.mean() > 0.3
+    dist = np.abs(vals[:, :, None] - lam[:, None, :]).min(axis=2) / np.abs(vals)
+    assert dist[ok].max() < 1e-9
+    ref = pp.slosh_residues(M, D, K, F[..., 0], vals)
+    np.testing.assert_allclose(res[ok, :, 0], ref[ok], rtol=1e-6)

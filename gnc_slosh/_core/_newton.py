@@ -6,24 +6,19 @@ point to point, started from the linear extrapolation of the two previous points
 convergence at a simple eigenvalue; Ruhe, *SIAM J. Numer. Anal.* 10, 1973, "Algorithms for
 the nonlinear eigenvalue problem", Secs. 2-3):
 
-* *arrowhead* pencils (the pitch-plane model and its :math:`\theta/\delta` zero pencil: a
-  border of ``nb <= MAX_BORDER`` coordinates, the others coupled only to the border) by
-  Newton on :math:`\det\Lambda = \det S\,\prod_j d_j`, with :math:`d_j` the diagonal entries
-  and :math:`S = \Lambda_{bb} - \sum_j \Lambda_{bj}\Lambda_{jb}/d_j` the Schur complement:
-  :math:`\lambda \leftarrow \lambda - 1/(\mathrm{tr}(S^{-1}S') + \sum_j d_j'/d_j)`
-  (:math:`O(m\,nb^2)` a step); the right and left null vectors come from those of ``S``
-  (:math:`v_j = -\Lambda_{jb}v_b/d_j`, :math:`y_j = -y_b^T\Lambda_{bj}/d_j`);
-* other pencils by Newton on the eigenpair with the component :math:`v_c = 1` (``c`` the
-  largest at the block's start):
-
-  .. math::  [\Lambda(\lambda)_{:, j \ne c}\;\; \Lambda'(\lambda)v]\,[\delta v_{\ne c};\,
-             \delta\lambda] = -\Lambda(\lambda)v,
-
-  whose Jacobian also gives the left eigenvector: :math:`J^H y = e_c` implies
-  :math:`y^H\Lambda(\lambda) = 0`, :math:`y^H\Lambda'(\lambda)v = 1`.
+the pencils must be *arrowheads* (as the pitch-plane model and its :math:`\theta/\delta` zero
+pencil are): a border of ``nb <= MAX_BORDER`` coordinates, the others coupled only to the
+border.  Newton runs on :math:`\det\Lambda = \det S\,\prod_j d_j`, with :math:`d_j` the
+diagonal entries and :math:`S = \Lambda_{bb} - \sum_j \Lambda_{bj}\Lambda_{jb}/d_j` the Schur
+complement (Kailath, *Linear Systems*, 1980, App. A):
+:math:`\lambda \leftarrow \lambda - 1/(\mathrm{tr}(S^{-1}S') + \sum_j d_j'/d_j)`
+(:math:`O(m\,nb^2)` a step).  The right and left null vectors of :math:`\Lambda(\lambda)` come
+from those of ``S`` (one inverse-iteration step of its LU factors) as
+:math:`v_j = -\Lambda_{jb}v_b/d_j`, :math:`y_j = -y_b^T\Lambda_{bj}/d_j`.  A pencil that is not
+an arrowhead is not followed (every block unsafe: the caller's eigen-decomposition).
 
 The residue of :math:`e_0^T\Lambda(s)^{-1}f` at a simple eigenvalue is
-:math:`v_0\,(y^Hf)/(y^H\Lambda'(\lambda)v)` (Kailath, *Linear Systems*, 1980, Sec. 6.2; no
+:math:`v_0\,(y^Tf)/(y^T\Lambda'(\lambda)v)` (Kailath, *Linear Systems*, 1980, Sec. 6.2; no
 SVD, no other eigenvalue needed).
 
 A block (the points from one anchor to the next) is reported *unsafe* when a step of a
@@ -52,9 +47,10 @@ MAXIT = 8
 #: Relative size of the last Newton correction (eigenvalue and vector) for convergence: at
 #: quadratic convergence the error after it is of the order of its square.
 TOL = 1e-8
-#: Largest border of an arrowhead pencil followed by Newton on its determinant (Schur
-#: complement of the diagonal part); larger borders use the bordered eigenpair Newton.
-MAX_BORDER = 3
+#: Largest border of an arrowhead pencil followed (Newton on its determinant via the Schur
+#: complement of the diagonal part; the pitch-plane pencils have 2, the zero pencils 1 plus
+#: the bending modes the actuator drives).
+MAX_BORDER = 6
 #: Points per chunk of blocks on a worker thread at least.
 _MIN_POINTS = 1024
 #: Compile options: cached, IEEE semantics kept except reassociation and contraction.
@@ -64,6 +60,15 @@ _JIT = dict(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc", "c
 @numba.njit(**_JIT)
 def _abs1(x):
     return abs(x.real) + abs(x.imag)
+
+
+@numba.njit(**_JIT)
+def _cdiv(a, b):
+    """a / b, NaN for b = 0 (numba raises on a complex division by zero whatever the error
+    model; a NaN marks the block unsafe instead)."""
+    if b == 0:
+        return complex(math.nan, math.nan)
+    return a / b
 
 
 @numba.njit(**_JIT)
@@ -107,7 +112,7 @@ def _solve(J, piv, b, m):
         acc = b[i]
         for c in range(i + 1, m):
             acc -= J[i, c] * b[c]
-        b[i] = acc / J[i, i]
+        b[i] = _cdiv(acc, J[i, i])
 
 
 @numba.njit(**_JIT)
@@ -117,7 +122,7 @@ def _solve_h(J, piv, b, m):
         acc = b[i]
         for c in range(i):
             acc -= np.conj(J[c, i]) * b[c]
-        b[i] = acc / np.conj(J[i, i])
+        b[i] = _cdiv(acc, np.conj(J[i, i]))
     for i in range(m - 1, -1, -1):                     # L^H y = a
         acc = b[i]
         for c in range(i + 1, m):
@@ -127,47 +132,6 @@ def _solve_h(J, piv, b, m):
         p = piv[j]
         if p != j:
             b[j], b[p] = b[p], b[j]
-
-
-@numba.njit(**_JIT)
-def _pencil(Q2, Q1, Q0, i, lam, L, dL, m):
-    for r in range(m):
-        for c in range(m):
-            L[r, c] = (Q2[i, r, c] * lam + Q1[i, r, c]) * lam + Q0[i, r, c]
-            dL[r, c] = 2.0 * Q2[i, r, c] * lam + Q1[i, r, c]
-
-
-@numba.njit(**_JIT)
-def _newton(Q2, Q1, Q0, i, lam, v, c, L, dL, J, piv, b, m, maxit):
-    """Newton refinement of the eigenpair (lam, v) of point i, v[c] = 1 (v updated in place).
-    Returns (lam, iterations, converged); J holds the LU of the last Jacobian."""
-    for it in range(maxit):
-        _pencil(Q2, Q1, Q0, i, lam, L, dL, m)
-        for r in range(m):
-            acc = 0j
-            acc2 = 0j
-            for q in range(m):
-                acc += L[r, q] * v[q]
-                acc2 += dL[r, q] * v[q]
-            b[r] = -acc
-            for q in range(m):
-                J[r, q] = L[r, q]
-            J[r, c] = acc2
-        if not _lu(J, piv, m):
-            return lam, it + 1, True           # exactly singular: lam is exact
-        _solve(J, piv, b, m)
-        dlam = b[c]
-        big = 0.0
-        vmax = 0.0
-        for r in range(m):
-            if r != c:
-                v[r] += b[r]
-                big = max(big, abs(b[r]))
-            vmax = max(vmax, abs(v[r]))
-        lam += dlam
-        if abs(dlam) <= TOL * abs(lam) and big <= TOL * vmax:
-            return lam, it + 1, True
-    return lam, maxit, False
 
 
 @numba.njit(**_JIT)
@@ -202,18 +166,14 @@ def _schur(Q2, Q1, Q0, i, lam, nb, m, S, dS, dlog):
 
 
 @numba.njit(**_JIT)
-def _arrow_newton(Q2, Q1, Q0, i, lam, nb, m, S, dS, S0, piv, dlog, maxit):
+def _arrow_newton(Q2, Q1, Q0, i, lam, nb, m, S, dS, piv, dlog, maxit):
     """Newton on det L(lam) = det S(lam) prod_j d_j(lam) of an arrowhead pencil:
-    lam <- lam - 1 / (tr(S^-1 S') + sum_j d'_j / d_j).  Returns (lam, iterations, converged,
-    the lam of the last evaluation); S0 holds S there."""
+    lam <- lam - 1 / (tr(S^-1 S') + sum_j d'_j / d_j).  Returns (lam, iterations, converged)."""
     for it in range(maxit):
         if not _schur(Q2, Q1, Q0, i, lam, nb, m, S, dS, dlog):
-            return lam, it + 1, False, lam
-        for r in range(nb):
-            for c in range(nb):
-                S0[r, c] = S[r, c]
+            return lam, it + 1, False
         if not _lu(S, piv, nb):
-            return lam, it + 1, True, lam      # exactly singular: lam is exact
+            return lam, it + 1, True           # exactly singular: lam is exact
         h = dlog[0]
         for c in range(nb):                    # tr(S^-1 S') column by column
             for r in range(nb):
@@ -221,64 +181,45 @@ def _arrow_newton(Q2, Q1, Q0, i, lam, nb, m, S, dS, S0, piv, dlog, maxit):
             _solve(S, piv, dlog[1:1 + nb], nb)
             h += dlog[1 + c]
         if h == 0:
-            return lam, it + 1, False, lam
+            return lam, it + 1, False
         step = -1.0 / h
-        at = lam
         lam += step
         if _abs1(step) <= TOL * _abs1(lam):
-            return lam, it + 1, True, at
-    return lam, maxit, False, lam
+            return lam, it + 1, True
+    return lam, maxit, False
 
 
 @numba.njit(**_JIT)
-def _entry(S, left, r, c):
-    return S[c, r] if left else S[r, c]
-
-
-@numba.njit(**_JIT)
-def _null2(S, nb, u, left):
-    """A null vector of the singular S (nb <= 3; of S^T if left): orthogonal to its rows
-    (the largest cross product of two rows for nb = 3)."""
-    if nb == 1:
-        u[0] = 1.0
-        return
-    if nb == 2:
-        r = 0 if (_abs1(_entry(S, left, 0, 0)) + _abs1(_entry(S, left, 0, 1))
-                  >= _abs1(_entry(S, left, 1, 0)) + _abs1(_entry(S, left, 1, 1))) else 1
-        u[0], u[1] = _entry(S, left, r, 1), -_entry(S, left, r, 0)
-        return
-    best = -1.0
-    for p in range(3):
-        q = (p + 1) % 3
-        c0 = (_entry(S, left, p, 1) * _entry(S, left, q, 2)
-              - _entry(S, left, p, 2) * _entry(S, left, q, 1))
-        c1 = (_entry(S, left, p, 2) * _entry(S, left, q, 0)
-              - _entry(S, left, p, 0) * _entry(S, left, q, 2))
-        c2 = (_entry(S, left, p, 0) * _entry(S, left, q, 1)
-              - _entry(S, left, p, 1) * _entry(S, left, q, 0))
-        size = _abs1(c0) + _abs1(c1) + _abs1(c2)
-        if size > best:
-            best = size
-            u[0], u[1], u[2] = c0, c1, c2
-
-
-@numba.njit(**_JIT)
-def _arrow_vectors(Q2, Q1, Q0, i, lam, nb, m, S, v, y):
-    """Right and left null vectors v, y (y^T L = 0, unconjugated) of the arrowhead pencil at
-    (about) its eigenvalue lam, from its Schur complement S there; returns y^T L'(lam) v."""
-    _null2(S, nb, v, False)
-    _null2(S, nb, y, True)
-    den = 0j
+def _arrow_vectors(Q2, Q1, Q0, i, lam, nb, m, S, piv, v, y):
+    """Right and left null vectors v, y (y^T L = 0, unconjugated) of the arrowhead pencil at its
+    eigenvalue lam, from the Schur complement S there (overwritten): one inverse-iteration
+    step of its LU factors (a zero pivot replaced by a tiny one).  Returns y^T L'(lam) v, or 0
+    where a diagonal entry d_j nearly vanishes (lam an eigenvalue of the diagonal part: the
+    vectors do not come from S there)."""
+    _lu(S, piv, nb)
+    for r in range(nb):
+        if S[r, r] == 0:
+            S[r, r] = 1e-300
+        v[r] = 1.0
+        y[r] = 1.0
+    _solve(S, piv, v, nb)
+    _solve_h(S, piv, y, nb)
+    for r in range(nb):
+        y[r] = np.conj(y[r])
     for j in range(nb, m):
-        d = (Q2[i, j, j] * lam + Q1[i, j, j]) * lam + Q0[i, j, j]
+        a2, a1, a0 = Q2[i, j, j] * lam * lam, Q1[i, j, j] * lam, Q0[i, j, j]
+        d = a2 + a1 + a0
+        if _abs1(d) <= 1e-10 * (_abs1(a2) + _abs1(a1) + _abs1(a0)):
+            return 0j
         av = 0j
         ay = 0j
         for r in range(nb):
             av += ((Q2[i, j, r] * lam + Q1[i, j, r]) * lam + Q0[i, j, r]) * v[r]
             ay += y[r] * ((Q2[i, r, j] * lam + Q1[i, r, j]) * lam + Q0[i, r, j])
-        v[j] = -av / d
-        y[j] = -ay / d
+        v[j] = _cdiv(-av, d)
+        y[j] = _cdiv(-ay, d)
     # y^T L' v over the arrowhead's entries (border rows, border columns, diagonal)
+    den = 0j
     for r in range(nb):
         for q in range(m):
             den += y[r] * (2.0 * Q2[i, r, q] * lam + Q1[i, r, q]) * v[q]
@@ -288,48 +229,6 @@ def _arrow_vectors(Q2, Q1, Q0, i, lam, nb, m, S, v, y):
             acc += (2.0 * Q2[i, j, q] * lam + Q1[i, j, q]) * v[q]
         den += y[j] * acc
     return den
-
-
-@numba.njit(**_JIT)
-def _start_vector(Q2, Q1, Q0, i, lam, v, L, dL, J, piv, m):
-    """One inverse-iteration step at an (accurate) eigenvalue: v ~ Lambda(lam)^-1 1."""
-    _pencil(Q2, Q1, Q0, i, lam, L, dL, m)
-    for r in range(m):
-        for q in range(m):
-            J[r, q] = L[r, q]
-        v[r] = 1.0 + 0.1 * r + 0j
-    if not _lu(J, piv, m):
-        # an exactly singular factor: shift by a relative eps (the vector is what inverse
-        # iteration is after)
-        nrm = 0.0
-        for r in range(m):
-            for q in range(m):
-                nrm = max(nrm, abs(L[r, q]))
-        for r in range(m):
-            for q in range(m):
-                J[r, q] = L[r, q]
-            J[r, r] += 1e-14 * nrm
-        _lu(J, piv, m)
-    for j in range(m):
-        if J[j, j] == 0:
-            J[j, j] = 1e-300
-    _solve(J, piv, v, m)
-
-
-@numba.njit(**_JIT)
-def _largest(v, m):
-    c = 0
-    for r in range(1, m):
-        if _abs1(v[r]) > _abs1(v[c]):
-            c = r
-    return c
-
-
-@numba.njit(**_JIT)
-def _normalise(v, c, m):
-    s = 1.0 / v[c]
-    for r in range(m):
-        v[r] *= s
 
 
 @numba.njit(**_JIT)
@@ -355,15 +254,11 @@ def _follow(Q2, Q1, Q0, F, anchors, ends, shared, lam0, w, sel, step, rho, iso, 
     na = F.shape[2]
     ns = sel.size
     L = np.empty((m, m), np.complex128)
-    dL = np.empty((m, m), np.complex128)
     J = np.empty((m, m), np.complex128)
     piv = np.empty(m, np.int64)
     b = np.empty(m, np.complex128)
     y = np.empty(m, np.complex128)
     V = np.empty((k, m), np.complex128)
-    V1 = np.empty((k, m), np.complex128)         # eigenvectors at the previous point
-    V2 = np.empty((k, m), np.complex128)         # and the one before
-    cidx = np.empty(k, np.int64)                 # normalisation component of each
     lam = np.empty(k, np.complex128)
     lam1 = np.empty(k, np.complex128)            # previous point
     lam2 = np.empty(k, np.complex128)            # the one before
@@ -375,73 +270,36 @@ def _follow(Q2, Q1, Q0, F, anchors, ends, shared, lam0, w, sel, step, rho, iso, 
         ok = True
         for i in range(a0, a1 + 1):
             for t in range(k):
-                if nb < m:                      # arrowhead pencil: Newton on det
-                    if i == a0:
-                        lam[t] = lam0[blk, t]
-                    elif i == a0 + 1:
-                        lam[t] = lam1[t]
-                    else:
-                        lam[t] = 2.0 * lam1[t] - lam2[t]
-                    lt, it, conv, _ = _arrow_newton(Q2, Q1, Q0, i, lam[t], nb, m, J, L,
-                                                     dL, piv, b, MAXIT)
-                    iters[0] += it
-                    lam[t] = lt
-                    ok &= conv
-                    if ns or (na and (i < a1 or own_end)):
-                        # the vectors at the converged eigenvalue (the residue's accuracy)
-                        _schur(Q2, Q1, Q0, i, lt, nb, m, dL, L, b)
-                        den = _arrow_vectors(Q2, Q1, Q0, i, lt, nb, m, dL, V[t], y)
-                    if na and (i < a1 or own_end):
+                if i == a0:
+                    lam[t] = lam0[blk, t]
+                elif i == a0 + 1:
+                    lam[t] = lam1[t]
+                else:                           # linear extrapolation
+                    lam[t] = 2.0 * lam1[t] - lam2[t]
+                lt, it, conv = _arrow_newton(Q2, Q1, Q0, i, lam[t], nb, m, J, L, piv, b,
+                                             MAXIT)
+                iters[0] += it
+                lam[t] = lt
+                ok &= conv
+                res_here = na > 0 and (i < a1 or own_end)
+                if ns or res_here:
+                    # the vectors at the converged eigenvalue (the residue's accuracy)
+                    _schur(Q2, Q1, Q0, i, lt, nb, m, J, L, b)
+                    den = _arrow_vectors(Q2, Q1, Q0, i, lt, nb, m, J, piv, V[t], y)
+                    ok &= den != 0
+                    if res_here:
                         for a in range(na):
                             acc = 0j
                             for r in range(m):
                                 acc += y[r] * F[i, r, a]
-                            residues[i, t, a] = V[t, 0] * acc / den
-                else:
-                    if i == a0:
-                        lam[t] = lam0[blk, t]
-                        _start_vector(Q2, Q1, Q0, i, lam[t], V[t], L, dL, J, piv, m)
-                        cidx[t] = _largest(V[t], m)
-                        _normalise(V[t], cidx[t], m)
-                    else:
-                        c = cidx[t]
-                        if 2.0 * _abs1(V1[t, c]) < _abs1(V1[t, _largest(V1[t], m)]):
-                            c = cidx[t] = _largest(V1[t], m)
-                            _normalise(V1[t], c, m)
-                            _normalise(V2[t], c, m)
-                        if i == a0 + 1:
-                            lam[t] = lam1[t]
-                            for r in range(m):
-                                V[t, r] = V1[t, r]
-                        else:                       # linear extrapolation of the eigenpair
-                            lam[t] = 2.0 * lam1[t] - lam2[t]
-                            for r in range(m):
-                                V[t, r] = 2.0 * V1[t, r] - V2[t, r]
-                    lt, it, conv = _newton(Q2, Q1, Q0, i, lam[t], V[t], cidx[t], L, dL, J, piv,
-                                           b, m, MAXIT)
-                    iters[0] += it
-                    lam[t] = lt
-                    ok &= conv
-                    if na and (i < a1 or own_end):
-                        # one more step: the factors at the converged eigenvalue (the
-                        # residue's accuracy)
-                        lt, it, _ = _newton(Q2, Q1, Q0, i, lt, V[t], cidx[t], L, dL, J, piv,
-                                            b, m, 1)
-                        iters[0] += it
-                        lam[t] = lt
-                        for r in range(m):
-                            y[r] = 0j
-                        y[cidx[t]] = 1.0
-                        _solve_h(J, piv, y, m)
-                        for a in range(na):
-                            acc = 0j
-                            for r in range(m):
-                                acc += np.conj(y[r]) * F[i, r, a]
-                            residues[i, t, a] = V[t, 0] * acc
+                            residues[i, t, a] = _cdiv(V[t, 0] * acc, den)
+                            ok &= math.isfinite(abs(residues[i, t, a]))
                 if ns:
                     _pendulum(V[t], sel, w[i], sig[t])
             # safety of the step into point i
             for t in range(k):
+                if not (math.isfinite(lam[t].real) and math.isfinite(lam[t].imag)):
+                    ok = False
                 scale = max(abs(lam[t]), 1e-300)
                 gap = 2.0 * abs(lam[t].imag)                   # to its conjugate
                 for u in range(k):
@@ -466,9 +324,6 @@ def _follow(Q2, Q1, Q0, F, anchors, ends, shared, lam0, w, sel, step, rho, iso, 
             for t in range(k):
                 lam2[t] = lam1[t]
                 lam1[t] = lam[t]
-                for r in range(m):
-                    V2[t, r] = V1[t, r]
-                    V1[t, r] = V[t, r]
                 for q in range(ns):
                     sig1[t, q] = sig[t, q]
                 if i < a1 or own_end:
@@ -490,21 +345,22 @@ def _cost(sp, lp, sc, lc, ns):
 def _border(Q2, Q1, Q0, theta):
     """Border size and coordinate order (None: unchanged) making every pencil an arrowhead: the
     coordinates after the border are coupled to each other by no entry of any point.  The
-    border is chosen greedily (most couplings first), holds coordinate 0 when ``theta`` (the
-    residue's output) and first; at most ``MAX_BORDER`` (else the dense Newton: nb = m)."""
+    border holds coordinate 0 when ``theta`` (the residue's output, first) and is completed
+    greedily (most couplings first); size 0 (not followed) when it needs more than
+    ``MAX_BORDER`` coordinates or leaves none outside."""
     m = Q2.shape[1]
     off = np.any((Q2 != 0) | (Q1 != 0) | (Q0 != 0), axis=0) & ~np.eye(m, dtype=bool)
     border = [0] if theta else []
     rest = [j for j in range(m) if j not in border]
-    while True:
+    while len(border) <= MAX_BORDER:
         sub = off[np.ix_(rest, rest)]
-        if not sub.any() or len(border) > MAX_BORDER:
+        if not sub.any() and border:
             break
         j = rest[int(np.argmax(sub.sum(axis=0) + sub.sum(axis=1)))]
         border.append(j)
         rest.remove(j)
-    if not border or len(border) > MAX_BORDER or not rest:
-        return m, None
+    if len(border) > MAX_BORDER or not rest:
+        return 0, None
     order = np.array(border + rest)
     return len(border), (None if np.array_equal(order, np.arange(m)) else order)
 
@@ -553,6 +409,9 @@ def follow(Q2, Q1, Q0, F, anchors, lam0, *, ends=None, w=None, sel=None, step=0.
     arrive = np.empty((B, k), complex)
     safe = np.empty(B, bool)
     nb, order = _border(Q2, Q1, Q0, F.shape[2] > 0)
+    if nb == 0:                    # not an arrowhead: not followed
+        safe[:] = False
+        return values, residues, arrive, safe, 0
     if order is not None:
         Q2, Q1, Q0 = (Q[:, order][:, :, order] for Q in (Q2, Q1, Q0))
         F, w = F[:, order], w[:, order]
