@@ -193,19 +193,32 @@ def _arrow_newton(Q2, Q1, Q0, i, lam, nb, m, S, dS, piv, dlog, maxit):
 def _arrow_vectors(Q2, Q1, Q0, i, lam, nb, m, S, piv, v, y):
     """Right and left null vectors v, y (y^T L = 0, unconjugated) of the arrowhead pencil at its
     eigenvalue lam, from the Schur complement S there (overwritten): one inverse-iteration
-    step of its LU factors (a zero pivot replaced by a tiny one).  Returns y^T L'(lam) v, or 0
+    step of its LU factors (a zero pivot replaced by 1e-16 times the largest entry), scaled to
+    a largest entry of 1.  Returns y^T L'(lam) v, or 0
     where a diagonal entry d_j nearly vanishes (lam an eigenvalue of the diagonal part: the
     vectors do not come from S there)."""
+    big = 0.0
+    for r in range(nb):
+        for c in range(nb):
+            big = max(big, _abs1(S[r, c]))
     _lu(S, piv, nb)
     for r in range(nb):
         if S[r, r] == 0:
-            S[r, r] = 1e-300
+            S[r, r] = 1e-16 * big + 1e-300
         v[r] = 1.0
         y[r] = 1.0
     _solve(S, piv, v, nb)
     _solve_h(S, piv, y, nb)
+    sv = 0.0
+    sy = 0.0
     for r in range(nb):
-        y[r] = np.conj(y[r])
+        sv = max(sv, _abs1(v[r]))
+        sy = max(sy, _abs1(y[r]))
+    if not (sv > 0 and sy > 0 and math.isfinite(sv) and math.isfinite(sy)):
+        return 0j
+    for r in range(nb):                        # unit scale: no overflow below
+        v[r] = v[r] / sv
+        y[r] = np.conj(y[r]) / sy
     for j in range(nb, m):
         a2, a1, a0 = Q2[i, j, j] * lam * lam, Q1[i, j, j] * lam, Q0[i, j, j]
         d = a2 + a1 + a0
