@@ -8,12 +8,15 @@
   ``bench_frozen_time.py``, with both actuators as the danger zone has them); no crossing
   location, no tracking (the baseline is cheaper than the job).
 
-Also timed: the floor of this design, the batched ``eigvals`` (no eigenvectors) of the
-first-order matrices and of the theta/delta zero problems at every scanned point, alone.
+Also timed: the floor of a design that eigen-decomposes every scanned point, the batched
+``eigvals`` (no eigenvectors) of the first-order matrices and of the theta/delta zero problems
+at every scanned point, alone (the continuation computes no eigenvalues there: it can beat it).
+``--breakdown``: also the CPU seconds of the job's stages (minimum of the repeats, one worker
+thread).
 
 Same run, interleaved, median of ``repeats`` runs.  ``--quick``: the baseline is timed on a tenth
 of the points and scaled (it is linear in the points).  Run:
-``python benchmarks/bench_danger_zone.py [N] [--quick] [--repeats R]``.
+``python benchmarks/bench_danger_zone.py [N] [--quick] [--repeats R] [--breakdown]``.
 """
 
 import argparse
@@ -100,6 +103,74 @@ def run(n=10000, quick=False, repeats=3, name="demonstrator"):
     return {k: float(np.median(v)) for k, v in res.items()}
 
 
+#: Stages timed by :func:`breakdown`: (module, function).
+STAGES = (("gnc_slosh.analysis.danger_zone", "frozen_time_properties"),
+          ("gnc_slosh.analysis.danger_zone", "pitch_plane_models"),
+          ("gnc_slosh.analysis._continuation", "_Run.exact"),
+          ("gnc_slosh.analysis._continuation", "_Run.exact_zeros"),
+          ("gnc_slosh._core.pitch_plane", "_theta_zero_pencil"),
+          ("gnc_slosh._core._newton", "follow"),
+          ("gnc_slosh.analysis._continuation", "tracked_analysis"),
+          ("gnc_slosh.analysis.danger_zone", "_scan_evaluate"),
+          ("gnc_slosh.analysis.danger_zone", "_locate"),
+          ("gnc_slosh.analysis.danger_zone", "_References.__init__"),
+          ("gnc_slosh.analysis.danger_zone", "_final"))
+
+
+def breakdown(vehicle, times, oversample, repeats=3):
+    """CPU seconds of the job and of its stages (minimum over ``repeats``; nested stages count
+    in their callers too), on one worker thread."""
+    import functools
+    import importlib
+    import os
+
+    spent = {}
+
+    def wrap(owner, name, key):
+        f = getattr(owner, name)
+
+        @functools.wraps(f)
+        def timed(*a, **k):
+            tic = time.process_time()
+            try:
+                return f(*a, **k)
+            finally:
+                spent[key] = spent.get(key, 0.0) + time.process_time() - tic
+        setattr(owner, name, timed)
+        return lambda: setattr(owner, name, f)
+
+    undo = []
+    for mod, qual in STAGES:
+        try:
+            owner = importlib.import_module(mod)
+        except ImportError:
+            continue
+        *cls, name = qual.split(".")
+        for c in cls:
+            owner = getattr(owner, c)
+        undo.append(wrap(owner, name, qual))
+    dz = importlib.import_module("gnc_slosh.analysis.danger_zone")
+    old = os.environ.get("GNC_SLOSH_THREADS")
+    os.environ["GNC_SLOSH_THREADS"] = "1"
+    best = {}
+    try:
+        for _ in range(repeats):
+            spent.clear()
+            tic = time.process_time()
+            dz.danger_zone(vehicle, times, oversample=oversample)
+            spent["total"] = time.process_time() - tic
+            for k, v in spent.items():
+                best[k] = min(best.get(k, np.inf), v)
+    finally:
+        for u in undo:
+            u()
+        if old is None:
+            os.environ.pop("GNC_SLOSH_THREADS")
+        else:
+            os.environ["GNC_SLOSH_THREADS"] = old
+    return best
+
+
 def figures(quick=True):
     """Rows of ``benchmarks/run_all.py``: quick = 2,000 points, baseline on a tenth, scaled."""
     n = 2000 if quick else 10000
@@ -117,6 +188,7 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--vehicle", default="demonstrator")
+    ap.add_argument("--breakdown", action="store_true")
     a = ap.parse_args(argv)
     r = run(a.n, a.quick, a.repeats, a.vehicle)
     scaled = " (timed on a tenth, scaled)" if a.quick else ""
@@ -127,8 +199,18 @@ def main(argv=None):
     print(f"gnc_slosh oversample=4 : {r['os4']:8.3f} s   ratio {r['base'] / r['os4']:6.1f}x "
           "(goal 25x)")
     for k, os_ in (("floor1", 1), ("floor4", 4)):
-        print(f"floor, batched eigvals alone (poles + zero problems, the scan of oversample="
-              f"{os_}): {r[k]:8.3f} s   ratio ceiling {r['base'] / r[k]:6.1f}x")
+        print(f"eigvals-at-every-point floor (poles + zero problems, the scan of oversample="
+              f"{os_}): {r[k]:8.3f} s   ratio ceiling of that design {r['base'] / r[k]:6.1f}x")
+    if a.breakdown:
+        from gnc_slosh import load_vehicle
+        vehicle = load_vehicle(ROOT / "vehicles" / f"{a.vehicle}.toml")
+        times = np.linspace(*vehicle.trajectory.span, a.n)
+        for os_ in (1, 4):
+            b = breakdown(vehicle, times, os_, a.repeats)
+            print(f"CPU seconds, oversample={os_} (min of {a.repeats}, one thread; nested "
+                  "stages count in their callers):")
+            for k, v in b.items():
+                print(f"  {k:28s} {v:7.3f}")
     return r
 
 

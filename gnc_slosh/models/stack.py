@@ -513,7 +513,15 @@ def pitch_plane_models(props: FrozenTimeProperties) -> PitchPlaneStack:
     n = active.shape[0]
     if n == 0:
         raise InputError("pitch_plane_models", "props", "0 points", "no flight points")
-    if active.shape[1]:
+    if 0 < active.shape[1] < 63:
+        # the patterns as integer codes, first mode the most significant bit: the order of
+        # np.unique(active, axis=0), which sorts structured records (slow)
+        bits = 1 << np.arange(active.shape[1] - 1, -1, -1, dtype=np.int64)
+        _, first, which = np.unique(active.astype(np.int64) @ bits, return_index=True,
+                                    return_inverse=True)
+        patterns = active[first]
+        which = np.asarray(which).ravel()
+    elif active.shape[1]:
         patterns, which = np.unique(active, axis=0, return_inverse=True)
         which = np.asarray(which).ravel()
     else:
