@@ -355,29 +355,44 @@ def percussion_station(mass, x_cg, inertia, x_actuator):
     return xc - off
 
 
-def _householder_annihilator(f):
-    """Rows spanning the orthogonal complement of each vector ``f`` (..., N) -> (..., N-1, N)."""
-    N = f.shape[-1]
+def _householder_rows(f, X):
+    """``W X`` for the rows ``W`` (..., N-1, N) spanning the orthogonal complement of each vector
+    ``f`` (..., N): rows 1.. of the Householder reflector ``H = I - 2 v v^T / v^T v`` with
+    ``v = f + sign(f_0)|f| e_0``, applied as a rank-one update (``X``: (..., N, k))."""
     nrm = np.linalg.norm(f, axis=-1)
-    sgn = np.where(f[..., 0] >= 0, 1.0, -1.0)
     v = f.copy()
-    v[..., 0] += sgn * nrm
+    v[..., 0] += np.where(f[..., 0] >= 0, 1.0, -1.0) * nrm
     vv = np.einsum("...i,...i->...", v, v)
     vv = np.where(vv > 0, vv, 1.0)
-    H = np.eye(N) - 2.0 * v[..., :, None] * v[..., None, :] / vv[..., None, None]
-    return H[..., 1:, :]
+    vX = np.einsum("...i,...ij->...j", v, X)
+    return X[..., 1:, :] - (2.0 / vv)[..., None, None] * v[..., 1:, None] * vX[..., None, :]
+
+
+def _theta_zero_pencil(M, D, K, f):
+    """Quadratic pencil ``Mr s^2 + Dr s + Kr`` (..., N-1, N-1) of the theta/delta zeros (see
+    :func:`theta_zeros`)."""
+    n = M.shape[-1] - 1
+    WX = _householder_rows(f, np.concatenate([M[..., :, 1:], D[..., :, 1:], K[..., :, 1:]],
+                                             axis=-1))
+    return WX[..., :n], WX[..., n:2 * n], WX[..., 2 * n:]
+
+
+def _theta_gain(M, F):
+    r"""Instantaneous :math:`\ddot\theta` per unit input :math:`\mu = e_\theta^T M^{-1} f` of each
+    column ``f`` of ``F`` (..., N, m) -> (..., m), 1/s^2, and whether it is regular (not zero
+    to rounding: above 1e-12 times :math:`e_\theta^T M^{-1}|f|`)."""
+    m = F.shape[-1]
+    sol = np.linalg.solve(M, np.concatenate([F, np.abs(F)], axis=-1))
+    mu = sol[..., 0, :m]
+    scale = np.abs(sol[..., 0, m:])
+    return mu, np.abs(mu) > 1e-12 * np.where(scale > 0, scale, 1.0)
 
 
 def _theta_zero_problem(M, D, K, f):
     """Companion matrix of the theta/delta zero dynamics and the regularity flag."""
-    W = _householder_annihilator(f)
-    Mr = W @ M[..., :, 1:]
-    Dr = W @ D[..., :, 1:]
-    Kr = W @ K[..., :, 1:]
+    Mr, Dr, Kr = _theta_zero_pencil(M, D, K, f)
+    regular = _theta_gain(M, f[..., None])[1][..., 0]
     n = Mr.shape[-1]
-    mu = np.linalg.solve(M, f[..., None])[..., 0, 0]
-    scale = np.abs(np.linalg.solve(M, np.abs(f)[..., None])[..., 0, 0])
-    regular = np.abs(mu) > 1e-12 * np.where(scale > 0, scale, 1.0)
     Msafe = np.where(regular[..., None, None], Mr, np.eye(n))
     sol = np.linalg.solve(Msafe, np.concatenate([Kr, Dr], axis=-1))
     batch = M.shape[:-2]
