@@ -359,6 +359,9 @@ def test_small_stack_one_variant_equals_split_parallel_path(monkeypatch):
     (double integrators: Schur form; third-order loops: modal), with a delay (issue 17)."""
     from gnc_slosh._core import _evaluate, _loopscan
 
+    # the compiled kernels (small stacks otherwise go to the numpy scan)
+    monkeypatch.setattr(_loopscan, "NUMPY_LOOPS", -1)
+    monkeypatch.setattr(_evaluate, "NUMPY_SAMPLES", -1)
     s = ct.tf("s")
     loops = [ct.ss(k / (s * (s + 1) * (s + 2))) for k in (1.0, 2.0, 4.0)]
     loops += [ct.ss((2 * s + 4 * k) / s ** 2) for k in (1.0, 3.0)]
@@ -384,3 +387,65 @@ def test_small_stack_one_variant_equals_split_parallel_path(monkeypatch):
               "disk_margin", "closed_loop_stable"):
         np.testing.assert_array_equal(getattr(small, f), getattr(split, f), err_msg=f)
     assert np.isfinite(small.phase_margin).all()
+
+
+def _random_dipole_loops(seed, n):
+    """``n`` loops k (1 + s/2)/(s^2 - a^2) 50/(s + 50) x 1-3 dipoles of damping 1e-4..1e-2,
+    one with zeta = 1e-3 on both pole and zero, padded to a common order; a delay each."""
+    rng = np.random.default_rng(seed)
+    loops = []
+    for _ in range(n):
+        L = ct.ss(ct.tf([0.5, 1.0], [1, 0, -rng.uniform(0.1, 1.0) ** 2])) \
+            * 10 ** rng.uniform(-0.5, 0.7)
+        L = ct.series(ct.ss(ct.tf([50.0], [1, 50.0])), L)
+        zetas = [(1e-3, 1e-3)] + [tuple(10 ** rng.uniform(-4, -2, 2))
+                                  for _ in range(rng.integers(0, 3))]
+        for zz, zp in zetas:
+            wp = 10 ** rng.uniform(0.2, 1.5)
+            wz = wp * rng.uniform(0.85, 1.15)
+            L = ct.series(ct.ss(ct.tf([1, 2 * zz * wz, wz**2], [1, 2 * zp * wp, wp**2])
+                                * (wp**2 / wz**2)), L)
+        loops.append(L)
+    n = max(L.nstates for L in loops)
+    A = np.stack([np.pad(np.asarray(L.A), (0, n - L.nstates))
+                  - np.diag([0.0] * L.nstates + [7.0] * (n - L.nstates)) for L in loops])
+    B = np.stack([np.pad(np.asarray(L.B), ((0, n - L.nstates), (0, 0))) for L in loops])
+    C = np.stack([np.pad(np.asarray(L.C), ((0, 0), (0, n - L.nstates))) for L in loops])
+    D = np.stack([np.asarray(L.D) for L in loops])
+    return A, B, C, D, rng.uniform(0.0, 0.05, len(loops))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_numpy_scan_equals_compiled_scan(monkeypatch, seed):
+    """Small stacks are scanned by the numpy implementation (:mod:`gnc_slosh._core._npscan`,
+    breadth first, no compilation), large ones by the compiled depth-first kernels: a
+    different implementation of the same test and refinements.  On lightly damped loops
+    (dipoles with zeta down to 1e-4, one at zeta = 1e-3) with delays, and on the mixed
+    modal / Schur stack of double integrators: the same crossings and stability verdicts,
+    and margins and crossover frequencies within 1e-11 relative (both
+    refine crossings by Newton to rounding level; observed differences up to 6e-13 on the
+    bundled vehicles' loops)."""
+    from gnc_slosh._core import _evaluate, _loopscan
+
+    A, B, C, D, tau = _random_dipole_loops(seed, 12)
+    loops = [ct.ss(k * (2 * s + 4) / s ** 2) for k in (1.0, 3.0)]
+    res = {}
+    for engine, limit in (("numpy", 10**9), ("numba", -1)):
+        monkeypatch.setattr(_loopscan, "NUMPY_LOOPS", limit)
+        monkeypatch.setattr(_evaluate, "NUMPY_SAMPLES", limit)
+        res[engine] = (loop_margins_stack(A, B, C, D, delay=tau),
+                       [loop_margins(L, delay=0.02) for L in loops])
+    (a, la), (b, lb) = res["numpy"], res["numba"]
+    np.testing.assert_array_equal(a.closed_loop_stable, b.closed_loop_stable)
+    for f in ("gain_crossovers", "phase_crossovers"):
+        np.testing.assert_array_equal(getattr(a, f)[0], getattr(b, f)[0], err_msg=f)
+        np.testing.assert_allclose(getattr(a, f)[1], getattr(b, f)[1], rtol=1e-11, err_msg=f)
+    for f in ("gain_margin_upper", "gain_margin_lower", "phase_margin", "delay_margin",
+              "disk_margin", "disk_omega"):
+        np.testing.assert_allclose(getattr(a, f), getattr(b, f), rtol=1e-11, err_msg=f)
+    for x, y in zip(la, lb):
+        assert x.closed_loop_stable == y.closed_loop_stable
+        for f in ("gain_crossover_omega", "phase_crossover_omega"):
+            np.testing.assert_allclose(getattr(x, f), getattr(y, f), rtol=1e-11, err_msg=f)
+        assert x.disk_margin == pytest.approx(y.disk_margin, rel=1e-11)
+    assert np.isfinite(a.phase_margin).any()

@@ -21,6 +21,11 @@ from numba.extending import overload
 
 from ._jit import JIT, quiet_compile
 from ._loopdata import SMALL, LoopData, variants
+from ._npeval import evaluate
+
+#: At most this many samples are evaluated by numpy (:func:`._npeval.evaluate`, no
+#: compilation), more by the compiled, threaded kernel.
+NUMPY_SAMPLES = 200_000
 
 __all__ = ["Loop", "loop_view", "workspace", "ev", "ev_cold", "eval_flat"]
 
@@ -224,6 +229,9 @@ def eval_flat(ld: LoopData, idx, omega, derivative: bool = False):
     """
     idx = np.ascontiguousarray(idx, np.int64)
     omega = np.ascontiguousarray(omega, float)
+    if idx.size <= NUMPY_SAMPLES:
+        L, dL = evaluate(ld, idx, omega)
+        return (L, dL) if derivative else L
     out = np.empty(idx.size, complex)
     dout = np.empty(idx.size, complex)
     small = idx.size <= SMALL

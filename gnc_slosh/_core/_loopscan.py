@@ -30,6 +30,7 @@ import numpy as np
 from ._evaluate import loop_view, workspace
 from ._jit import JIT, log, quiet_compile
 from ._loopdata import SMALL, LoopData, variants
+from ._npscan import scan_numpy
 from ._refine import crossing, disk_value2, golden, keep_peak, peak
 from ._samples import REC, copy, fwrap, gsign, needs_split, psign, record
 
@@ -40,6 +41,11 @@ MAX_SAMPLES = 8000           # refinement samples per loop
 PEAKS = 4                    # local maxima of the disk function refined per loop
 _STACK = 2 * MAX_DEPTH + 4
 KEEP_CHUNK = 256             # loops per call when the refined responses are kept
+#: Stacks of at most this many loops are scanned by the numpy implementation
+#: (:mod:`._npscan`: no compilation; a first ``gnc-slosh margins`` of ~110 loops took
+#: 26 s of CPU, 21 s of them compiling the kernels, issue 17); larger ones by the compiled,
+#: threaded kernels.  Chosen once per call, before any chunking.
+NUMPY_LOOPS = 256
 _CHUNK = 32                  # loops per scheduling chunk of the parallel scan
 
 
@@ -266,7 +272,8 @@ def _concat_scans(parts, chunk):
     return out
 
 
-def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 64):
+def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 64,
+         engine: str | None = None):
     r"""Refine, locate crossings, wind and find disk peaks for every loop (see module doc).
 
     Parameters
@@ -280,6 +287,12 @@ def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 6
         Centres ``c`` of the disk functions :math:`|1/(1+L) + c|` to maximise.
     keep : bool
         Return the refined samples.
+    max_crossings : int
+        Crossings of each kind stored per loop (more: ``overflow``).
+    engine : {None, "numpy", "numba"}
+        Implementation: :mod:`._npscan` or the compiled kernels; None: numpy for at most
+        ``NUMPY_LOOPS`` loops.  The two agree to rounding (tests/test_margins.py); a stack is
+        scanned by one of them whatever its chunking.
 
     Returns
     -------
@@ -293,6 +306,11 @@ def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 6
         ``overflow`` (N,) bool where more crossings were found than stored.
     """
     N = start.size - 1
+    if engine is None:
+        engine = "numpy" if N <= NUMPY_LOOPS else "numba"
+    if engine == "numpy":
+        return scan_numpy(ld, start, grid, cdisk, keep=keep, max_crossings=max_crossings,
+                          max_depth=MAX_DEPTH, max_samples=MAX_SAMPLES, peaks=PEAKS)
     if keep and N > KEEP_CHUNK:
         # the response buffers are (loops x the sample limit): bounded chunks of loops
         parts = []
@@ -301,7 +319,8 @@ def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 6
             sl = slice(k0, k1)
             sub = ld.take(sl)
             parts.append(scan(sub, start[k0:k1 + 1] - start[k0], grid[start[k0]:start[k1]],
-                              cdisk, keep=True, max_crossings=max_crossings))
+                              cdisk, keep=True, max_crossings=max_crossings,
+                              engine=engine))
         return _concat_scans(parts, KEEP_CHUNK)
     maxc = max_crossings
     sg = ScanGrid(np.ascontiguousarray(start, np.int64), np.ascontiguousarray(grid, float),

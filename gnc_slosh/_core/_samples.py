@@ -15,7 +15,7 @@ import numba
 from ._evaluate import ev
 from ._jit import JIT, log, sign, wrap
 
-__all__ = ["MAX_DPHASE", "MAX_DLOGMAG", "MAG_FLOOR", "MAG_CEIL", "REC", "record", "copy",
+__all__ = ["MAX_DPHASE", "MAX_DLOGMAG", "MAG_FLOOR", "MAG_CEIL", "REC", "HERMITE", "record", "copy",
            "lnabs", "argm", "gsign", "psign", "needs_split", "fwrap"]
 
 #: Phase change (rad) and log-magnitude change allowed between adjacent grid samples.
@@ -33,6 +33,10 @@ _EXP_DLOGMAG = math.exp(2.0 * MAX_DLOGMAG)
 #: dot products and magnitudes by ratios; ln|L| and arg(-L) are computed only where a
 #: crossing or a hidden-pair test needs their values.
 REC = 7
+#: Cubic-Hermite basis (h00, h10, h01, h11) at t = 1/4, 1/2, 3/4 of an interval (the points
+#: where :func:`_hidden` looks for a hidden pair of crossings; exact binary fractions).
+HERMITE = tuple((2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t, -2 * t**3 + 3 * t**2,
+                 t**3 - t**2) for t in (0.25, 0.5, 0.75))
 
 
 @numba.njit(**JIT)
@@ -106,11 +110,7 @@ def _hidden(fa, fb, da, db, hx):
     if not (sa * da < 0.0 and sa * db > 0.0):
         return False
     lo = math.inf
-    for tt in (0.25, 0.5, 0.75):
-        h00 = 2 * tt**3 - 3 * tt**2 + 1
-        h10 = tt**3 - 2 * tt**2 + tt
-        h01 = -2 * tt**3 + 3 * tt**2
-        h11 = tt**3 - tt**2
+    for h00, h10, h01, h11 in HERMITE:
         p = h00 * fa + h10 * hx * da + h01 * fb + h11 * hx * db
         lo = min(lo, sa * p)
     return lo < 0.5 * min(abs(fa), abs(fb))
