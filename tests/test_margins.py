@@ -424,7 +424,7 @@ def test_numpy_scan_equals_compiled_scan(monkeypatch, seed):
     modal / Schur stack of double integrators: the same crossings and stability verdicts,
     and margins and crossover frequencies within 1e-11 relative (both
     refine crossings by Newton to rounding level; observed differences up to 6e-13 on the
-    bundled vehicles' loops)."""
+    bundled vehicles' loops); the frequency of the disk-margin peak within 1e-7."""
     from gnc_slosh._core import _evaluate, _loopscan
 
     A, B, C, D, tau = _random_dipole_loops(seed, 12)
@@ -441,8 +441,10 @@ def test_numpy_scan_equals_compiled_scan(monkeypatch, seed):
         np.testing.assert_array_equal(getattr(a, f)[0], getattr(b, f)[0], err_msg=f)
         np.testing.assert_allclose(getattr(a, f)[1], getattr(b, f)[1], rtol=1e-11, err_msg=f)
     for f in ("gain_margin_upper", "gain_margin_lower", "phase_margin", "delay_margin",
-              "disk_margin", "disk_omega"):
+              "disk_margin"):
         np.testing.assert_allclose(getattr(a, f), getattr(b, f), rtol=1e-11, err_msg=f)
+    # where a smooth maximum lies is fixed only to ~sqrt(eps) = 1.5e-8 relative by its value
+    np.testing.assert_allclose(a.disk_omega, b.disk_omega, rtol=1e-7)
     for x, y in zip(la, lb):
         assert x.closed_loop_stable == y.closed_loop_stable
         for f in ("gain_crossover_omega", "phase_crossover_omega"):

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numba
 import numpy as np
 
 __all__ = ["LoopData", "loop_data", "second_order_terms", "SMALL", "variants"]
@@ -139,49 +138,41 @@ def second_order_terms(poles, res):
     N, n = P.shape
     if n == 0 or N == 0:
         return np.zeros((N, 4, 0))
-    out = np.empty((N, 4, (n + 1) // 2))      # pairs + ceil(reals / 2) <= ceil(n / 2)
+    out = np.zeros((N, 4, (n + 1) // 2))      # pairs + ceil(reals / 2) <= ceil(n / 2)
+    out[:, 2:] = 1.0                          # the zero term 0/(s^2 + s + 1)
     _terms(P, R, out)
     return out
 
 
-@numba.njit(cache=True, error_model="numpy")
-def _put(out, k, j, n0, n1, c0, c1):
-    out[k, 0, j], out[k, 1, j], out[k, 2, j], out[k, 3, j] = n0, n1, c0, c1
-
-
-@numba.njit(cache=True, error_model="numpy")
 def _terms(P, R, out):
-    """Fill :func:`second_order_terms` (pairs, then real poles two by two, in order)."""
-    N, n = P.shape
-    nt = out.shape[2]
-    for k in range(N):
-        j = 0
-        for i in range(n):
-            lam = P[k, i]
-            if lam.imag > 0:
-                r = R[k, i]
-                _put(out, k, j, -2.0 * (r * lam.conjugate()).real, 2.0 * r.real,
-                     abs(lam) ** 2, -2.0 * lam.real)
-                j += 1
-        have = False
-        p, r = 0.0, 0.0
-        for i in range(n):
-            if P[k, i].imag == 0:
-                if not have:
-                    p, r = P[k, i].real, R[k, i].real
-                    have = True
-                else:
-                    q, u = P[k, i].real, R[k, i].real
-                    _put(out, k, j, -(r * q + u * p), r + u, p * q, -(p + q))
-                    j += 1
-                    have = False
-        if have:
-            q = -max(1.0, abs(p))
-            _put(out, k, j, -(r * q), r, p * q, -(p + q))
-            j += 1
-        while j < nt:
-            _put(out, k, j, 0.0, 0.0, 1.0, 1.0)
-            j += 1
+    """Fill :func:`second_order_terms` (pairs, then real poles two by two, in order; the
+    other columns keep the zero term)."""
+    pm = P.imag > 0
+    kk, ii = np.nonzero(pm)
+    j = (np.cumsum(pm, axis=1) - 1)[kk, ii]
+    lam, r = P[kk, ii], R[kk, ii]
+    out[kk, 0, j] = -2.0 * (r * lam.conjugate()).real
+    out[kk, 1, j] = 2.0 * r.real
+    out[kk, 2, j] = np.abs(lam) ** 2
+    out[kk, 3, j] = -2.0 * lam.real
+    npair = pm.sum(axis=1)
+    rm = P.imag == 0
+    kk, ii = np.nonzero(rm)
+    rank = (np.cumsum(rm, axis=1) - 1)[kk, ii]
+    first = rank % 2 == 0
+    paired = first & (rank + 1 < rm.sum(axis=1)[kk])
+    t = np.flatnonzero(paired)
+    p, r = P[kk[t], ii[t]].real, R[kk[t], ii[t]].real
+    q, u = P[kk[t + 1], ii[t + 1]].real, R[kk[t + 1], ii[t + 1]].real
+    j = npair[kk[t]] + rank[t] // 2
+    out[kk[t], 0, j], out[kk[t], 1, j] = -(r * q + u * p), r + u
+    out[kk[t], 2, j], out[kk[t], 3, j] = p * q, -(p + q)
+    t = np.flatnonzero(first & ~paired)           # an odd real pole: a cancelled partner
+    p, r = P[kk[t], ii[t]].real, R[kk[t], ii[t]].real
+    q = -np.where(np.abs(p) > 1.0, np.abs(p), 1.0)
+    j = npair[kk[t]] + rank[t] // 2
+    out[kk[t], 0, j], out[kk[t], 1, j] = -(r * q), r
+    out[kk[t], 2, j], out[kk[t], 3, j] = p * q, -(p + q)
 
 
 def loop_data(factors, tau) -> LoopData:
