@@ -41,7 +41,8 @@ brute force (completeness check: a crossing both libraries miss): a 200,000-poin
 grid over the whole band evaluated by the same dense solves, sign changes refined by brentq.
 
 Run: ``python benchmarks/bench_margins.py [--n 10000] [--check 25] [--local-points 2001]
-[--out DIR]``.
+[--out DIR]``; timings only, interleaved rounds, optionally beside CPU burners (a loaded
+machine): ``python benchmarks/bench_margins.py --n 1000 --interleaved 3 [--burners 1]``.
 """
 
 from __future__ import annotations
@@ -50,6 +51,8 @@ import argparse
 import dataclasses
 import json
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -617,27 +620,87 @@ def global_check(disagree, per_point, A, B, C, D, times, check):
     return lines, checked, verdicts
 
 
+def _eig_floor(F):
+    """The series path's two plant eigenvalue problems (poles; zeros, as an n x n problem),
+    timed as two batched ``eigvals`` of the plant matrices, on :func:`_threads` threads
+    through the engine's stacked LAPACK calls."""
+    from gnc_slosh._core._threads import stacked
+    stacked(np.linalg.eigvals, F[0][0])
+    stacked(np.linalg.eigvals, F[0][0])
+
+
+def interleaved(n=1_000, nb=None, repeats=3):
+    """Median times (s) over ``repeats`` interleaved rounds on ``n`` loops.
+
+    Each round, in this order: ``series_margins_stack`` with the default threads and with one
+    thread, ``control.stability_margins`` per loop on ``nb`` loops (scaled to ``n``), and the
+    LAPACK floor (:func:`_eig_floor`) on one thread and on the default threads.
+
+    Returns
+    -------
+    dict
+        Keys ``gnc``, ``gnc_1``, ``pc``, ``floor_1``, ``floor``: medians, s; ``threads``;
+        ``rounds``: every round's times.
+    """
+    nb = n if nb is None else nb
+    times, A, B, C, D, F = build_loops(n, factors=True)
+    nthreads = numba.get_num_threads()
+    series_margins_stack([tuple(m[:4] for m in f) for f in F], keep_response=False)
+    rounds = []
+    for _ in range(repeats):
+        r = {}
+        for key, th, fn in (("gnc", nthreads, lambda: series_margins_stack(F, keep_response=False)),
+                            ("gnc_1", 1, lambda: series_margins_stack(F, keep_response=False)),
+                            ("pc", 1, None),
+                            ("floor_1", 1, lambda: _eig_floor(F)),
+                            ("floor", nthreads, lambda: _eig_floor(F))):
+            _threads(th)
+            t = time.perf_counter()
+            if fn is None:
+                for k in range(nb):
+                    control.stability_margins(control.ss(A[k], B[k], C[k], D[k]),
+                                              returnall=True)
+                r[key] = (time.perf_counter() - t) * n / nb
+            else:
+                fn()
+                r[key] = time.perf_counter() - t
+        rounds.append(r)
+    _threads(nthreads)
+    out = {k: float(np.median([r[k] for r in rounds])) for k in rounds[0]}
+    out.update(threads=nthreads, rounds=rounds, n=n, nb=nb)
+    return out
+
+
+def interleaved_lines(r):
+    """Report lines of :func:`interleaved`."""
+    n, th = r["n"], r["threads"]
+    lines = [f"{n} loops, medians of {len(r['rounds'])} interleaved rounds "
+             f"(python-control on {r['nb']} loops, scaled):",
+             f"  python-control stability_margins: {1e6 * r['pc'] / n:8.1f} us per loop"]
+    for key, label in (("gnc", f"gnc_slosh series_margins_stack, {th} threads"),
+                       ("gnc_1", "gnc_slosh series_margins_stack, 1 thread"),
+                       ("floor", f"LAPACK floor (two plant eigvals), {th} threads"),
+                       ("floor_1", "LAPACK floor (two plant eigvals), 1 thread")):
+        lines.append(f"  {label:48s}: {1e6 * r[key] / n:8.1f} us per loop, ratio "
+                     f"{r['pc'] / r[key]:6.1f}")
+    return lines
+
+
 def figures(quick=True, repeats=3):
     """Rows of ``benchmarks/run_all.py``: ``series_margins_stack`` (default threads) vs
     ``control.stability_margins`` per loop, medians of ``repeats`` interleaved runs (quick:
-    1,000 loops, python-control timed on a fifth and scaled; no disagreement analysis)."""
+    1,000 loops, python-control timed on a fifth and scaled; no disagreement analysis), and
+    the LAPACK floor of the same run."""
     n = 1_000 if quick else 10_000
-    nb = n // 5 if quick else n
-    times, A, B, C, D, F = build_loops(n, factors=True)
-    series_margins_stack([tuple(m[:4] for m in f) for f in F], keep_response=False)
-    tg, tp = [], []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        series_margins_stack(F, keep_response=False)
-        tg.append(time.perf_counter() - t)
-        t = time.perf_counter()
-        for k in range(nb):
-            control.stability_margins(control.ss(A[k], B[k], C[k], D[k]), returnall=True)
-        tp.append((time.perf_counter() - t) * n / nb)
+    r = interleaved(n, n // 5 if quick else n, repeats)
+    note = (f"1 thread: ratio {r['pc'] / r['gnc_1']:.1f}; LAPACK floor ratio "
+            f"{r['pc'] / r['floor']:.1f} ({r['threads']} threads), "
+            f"{r['pc'] / r['floor_1']:.1f} (1 thread)")
+    if quick:
+        note += "; python-control timed on a fifth, scaled"
     return [{"job": f"margins of {n} expendable loops (series_margins_stack)",
-             "gnc_slosh_s": float(np.median(tg)), "baseline_s": float(np.median(tp)),
-             "goal": "50x (stability_margins)",
-             "note": "python-control timed on a fifth, scaled" if quick else None}]
+             "gnc_slosh_s": r["gnc"], "baseline_s": r["pc"],
+             "goal": "50x (stability_margins)", "note": note}]
 
 
 def main(output_dir=None, n=10_000, check=25, local_points=2001):
@@ -731,6 +794,11 @@ def main(output_dir=None, n=10_000, check=25, local_points=2001):
     return t_pc / t_gnc
 
 
+def _burners(k):
+    """Start ``k`` CPU burners (``python -c "while 1: pass"``); their Popen handles."""
+    return [subprocess.Popen([sys.executable, "-c", "while 1: pass"]) for _ in range(k)]
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--n", type=int, default=10_000)
@@ -738,5 +806,21 @@ if __name__ == "__main__":
     ap.add_argument("--local-points", type=int, default=2001,
                     help="points of each local grid around an unmatched crossing")
     ap.add_argument("--out", default=None)
+    ap.add_argument("--interleaved", type=int, default=0, metavar="R",
+                    help="only the timings: R interleaved rounds (gnc_slosh default threads "
+                         "and 1 thread, python-control, LAPACK floor), medians")
+    ap.add_argument("--burners", type=int, default=0,
+                    help="CPU burner processes running alongside (a loaded machine)")
     a = ap.parse_args()
-    main(a.out, n=a.n, check=a.check, local_points=a.local_points)
+    burn = _burners(a.burners)
+    try:
+        if a.interleaved:
+            print(f"CPU burners alongside: {a.burners}; os.getloadavg() at start: "
+                  f"{os.getloadavg()[0]:.2f}")
+            print("\n".join(interleaved_lines(interleaved(a.n, repeats=a.interleaved))))
+        else:
+            main(a.out, n=a.n, check=a.check, local_points=a.local_points)
+    finally:
+        for p in burn:
+            p.kill()
+            p.wait()
