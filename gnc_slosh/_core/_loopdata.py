@@ -18,10 +18,11 @@ import numpy as np
 
 __all__ = ["LoopData", "loop_data", "second_order_terms", "SMALL", "variants"]
 
-#: Stacks of at most this many loops (or samples) are scanned serially through one compiled
-#: variant (:func:`variants`): a first run compiles a third of the code, at a cost of
-#: milliseconds on such stacks.
-SMALL = 1024
+#: Stacks of at most this many loops (or samples) that reach the compiled kernels are run
+#: serially (no parallel-loop compile); larger ones on numba's threads.  Smaller stacks are
+#: normally scanned by numpy (``_loopscan.NUMPY_LOOPS``, the same size): this serial path
+#: serves them only when the compiled engine is asked for.
+SMALL = 256
 
 
 class LoopData(NamedTuple):

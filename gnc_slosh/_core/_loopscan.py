@@ -16,7 +16,9 @@ The engine, one responsibility per module:
 * :mod:`._samples` -- sample records, the resolution test, the winding increment;
 * :mod:`._refine` -- Newton refinement of crossings, Illinois / golden-section disk peaks;
 * this module -- the bisection driver (:func:`scan`) and its named buffers;
-* :mod:`._jit` -- compile options and shared scalar primitives.
+* :mod:`._jit` -- compile options and shared scalar primitives;
+* :mod:`._npscan`, :mod:`._npeval` -- the same scan and evaluator in vectorised numpy,
+  breadth first, for stacks of at most ``NUMPY_LOOPS`` loops (no compilation).
 """
 
 from __future__ import annotations

@@ -4,8 +4,8 @@ A stack of ``N`` SISO loop transfers :math:`L_k(s) e^{-s\tau_k}`, each the produ
 more SISO factors in modal form (:class:`~gnc_slosh._core.freqresp.ModalData`), gets a
 per-loop initial frequency grid here (numpy, flat layout: ``start`` offsets into one array);
 the adaptive refinement, the crossings, the winding number and the disk peaks come from the
-compiled per-loop scan :mod:`gnc_slosh._core._loopscan`; margins and stability are assembled
-here from its output.
+per-loop scan :mod:`gnc_slosh._core._loopscan` (compiled; in numpy, :mod:`._npscan`, for
+small stacks); margins and stability are assembled here from its output.
 
 Convention: negative feedback, closed loop :math:`1/(1 + L)`; :math:`L` includes the
 pure delay wherever a phase is used.
