@@ -21,7 +21,7 @@ from numba.extending import overload
 
 from ._jit import JIT, quiet_compile
 from ._loopdata import SMALL, LoopData, variants
-from ._npeval import evaluate
+from ._npeval import evaluate, modal_term
 
 #: At most this many samples are evaluated by numpy (:func:`._npeval.evaluate`, no
 #: compilation), more by the compiled, threaded kernel.
@@ -113,19 +113,11 @@ def _modal(Z, dk, lo, hi, w):
     gr, gi, hr, hi_ = dk, 0.0, 0.0, 0.0
     w2 = w * w
     for i in range(lo, hi):
-        n0, n1, c0, c1 = Z[0, i], Z[1, i], Z[2, i], Z[3, i]
-        dr = c0 - w2
-        di = c1 * w
-        inv = 1.0 / (dr * dr + di * di)
-        ni = n1 * w
-        tr = (n0 * dr + ni * di) * inv
-        ti = (ni * dr - n0 * di) * inv
-        er = 2.0 * w * tr + ti * c1            # j n1 - G dD/dw
-        ei = n1 - tr * c1 + 2.0 * w * ti
+        tr, ti, ur, ui = modal_term(Z[0, i], Z[1, i], Z[2, i], Z[3, i], w, w2)
         gr += tr
         gi += ti
-        hr += (er * dr + ei * di) * inv
-        hi_ += (ei * dr - er * di) * inv
+        hr += ur
+        hi_ += ui
     return complex(gr, gi), complex(hr, hi_)
 
 

@@ -12,9 +12,31 @@ from __future__ import annotations
 
 import numpy as np
 
+from numba.extending import register_jitable
+
+from ._jit import JIT
 from ._loopdata import LoopData
 
-__all__ = ["evaluate"]
+__all__ = ["evaluate", "modal_term"]
+
+
+# plain Python on arrays here; compiled (and inlined by LLVM) where the kernels call it
+@register_jitable(**JIT)
+def modal_term(n0, n1, c0, c1, w, w2):
+    r"""One second-order term :math:`G_t = (n_0 + jn_1\omega)/(c_0 - \omega^2 + jc_1\omega)`
+    and its derivative :math:`dG_t/d\omega = (jn_1 - G_t\,dD/d\omega)/D`,
+    :math:`dD/d\omega = -2\omega + jc_1`, in real arithmetic with one division
+    (``w2`` = :math:`\omega^2`): (Re G, Im G, Re dG, Im dG).  Scalars in the compiled
+    kernels, arrays in numpy."""
+    dr = c0 - w2
+    di = c1 * w
+    inv = 1.0 / (dr * dr + di * di)
+    ni = n1 * w
+    tr = (n0 * dr + ni * di) * inv
+    ti = (ni * dr - n0 * di) * inv
+    er = 2.0 * w * tr + ti * c1            # j n1 - G dD/dw
+    ei = n1 - tr * c1 + 2.0 * w * ti
+    return tr, ti, (er * dr + ei * di) * inv, (ei * dr - er * di) * inv
 
 
 def _modal(Z, dk, lo, hi, w):
@@ -26,19 +48,11 @@ def _modal(Z, dk, lo, hi, w):
     hi_ = np.zeros_like(gr)
     w2 = w * w
     for i in range(lo, hi):
-        n0, n1, c0, c1 = Z[:, 0, i], Z[:, 1, i], Z[:, 2, i], Z[:, 3, i]
-        dr = c0 - w2
-        di = c1 * w
-        inv = 1.0 / (dr * dr + di * di)
-        ni = n1 * w
-        tr = (n0 * dr + ni * di) * inv
-        ti = (ni * dr - n0 * di) * inv
-        er = 2.0 * w * tr + ti * c1
-        ei = n1 - tr * c1 + 2.0 * w * ti
+        tr, ti, ur, ui = modal_term(Z[:, 0, i], Z[:, 1, i], Z[:, 2, i], Z[:, 3, i], w, w2)
         gr += tr
         gi += ti
-        hr += (er * dr + ei * di) * inv
-        hi_ += (ei * dr - er * di) * inv
+        hr += ur
+        hi_ += ui
     return gr + 1j * gi, hr + 1j * hi_
 
 

@@ -22,6 +22,7 @@ Evaluation: :func:`._npeval.evaluate`.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -418,8 +419,9 @@ def scan_numpy(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: i
         wind[k] = -np.arctan2(ends[k, 0].imag, 1.0 + ends[k, 0].real)
         wind += np.bincount(loop, weights=_fwrap(A, B), minlength=N)
         wind[k] += np.arctan2(ends[k, 2].imag, 1.0 + ends[k, 2].real)
-    res = dict(wind=wind, L_first=ends[:, 0], L_second=ends[:, 1], L_last=ends[:, 2],
-               w_first=ends[:, 3].real, w_second=ends[:, 4].real)
+    res: dict[str, Any] = dict(wind=wind, L_first=ends[:, 0], L_second=ends[:, 1],
+                               L_last=ends[:, 2], w_first=ends[:, 3].real,
+                               w_second=ends[:, 4].real)
     # crossings
     counts = []
     for name, kind, sg in (("gc", 0, _gsign), ("pc", 1, _psign)):
