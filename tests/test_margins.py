@@ -421,11 +421,13 @@ def test_numpy_scan_equals_compiled_scan(monkeypatch, seed):
     breadth first, no compilation), large ones by the compiled depth-first kernels: a
     different implementation of the same test and refinements.  On lightly damped loops
     (dipoles with zeta down to 1e-4, one at zeta = 1e-3) with delays, and on the mixed
-    modal / Schur stack of double integrators: the same crossings and stability verdicts,
+    modal / Schur stack of double integrators: the same refined grids, crossings and
+    stability verdicts,
     and margins and crossover frequencies within 1e-11 relative (both
     refine crossings by Newton to rounding level; observed differences up to 6e-13 on the
     bundled vehicles' loops); the frequency of the disk-margin peak within 1e-7."""
     from gnc_slosh._core import _evaluate, _loopscan
+    from gnc_slosh._core.margins import factor_data, loop_margin_kernel
 
     A, B, C, D, tau = _random_dipole_loops(seed, 12)
     loops = [ct.ss(k * (2 * s + 4) / s ** 2) for k in (1.0, 3.0)]
@@ -434,8 +436,13 @@ def test_numpy_scan_equals_compiled_scan(monkeypatch, seed):
         monkeypatch.setattr(_loopscan, "NUMPY_LOOPS", limit)
         monkeypatch.setattr(_evaluate, "NUMPY_SAMPLES", limit)
         res[engine] = (loop_margins_stack(A, B, C, D, delay=tau),
-                       [loop_margins(L, delay=0.02) for L in loops])
-    (a, la), (b, lb) = res["numpy"], res["numba"]
+                       [loop_margins(L, delay=0.02) for L in loops],
+                       loop_margin_kernel(factor_data(A, B, C, D), tau))
+    (a, la, ka), (b, lb, kb) = res["numpy"], res["numba"]
+    # the same refined grids: both accept the same intervals
+    np.testing.assert_array_equal(ka["n_samples"], kb["n_samples"])
+    np.testing.assert_array_equal(ka["grid"][0], kb["grid"][0])
+    np.testing.assert_allclose(ka["grid"][1], kb["grid"][1], rtol=1e-12)
     np.testing.assert_array_equal(a.closed_loop_stable, b.closed_loop_stable)
     for f in ("gain_crossovers", "phase_crossovers"):
         np.testing.assert_array_equal(getattr(a, f)[0], getattr(b, f)[0], err_msg=f)
