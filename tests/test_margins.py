@@ -421,11 +421,10 @@ def test_numpy_scan_equals_compiled_scan(monkeypatch, seed):
     breadth first, no compilation), large ones by the compiled depth-first kernels: a
     different implementation of the same test and refinements.  On lightly damped loops
     (dipoles with zeta down to 1e-4, one at zeta = 1e-3) with delays, and on the mixed
-    modal / Schur stack of double integrators: the same refined grids, crossings and
-    stability verdicts,
-    and margins and crossover frequencies within 1e-11 relative (both
-    refine crossings by Newton to rounding level; observed differences up to 6e-13 on the
-    bundled vehicles' loops); the frequency of the disk-margin peak within 1e-7."""
+    double integrators (Schur form): the same refined grids, crossings and stability
+    verdicts, and margins and crossover frequencies within 1e-11 relative (both refine
+    crossings by Newton to rounding level; observed differences up to 6e-13 on the bundled
+    vehicles' loops); the frequency of the disk-margin peak within 1e-7."""
     from gnc_slosh._core import _evaluate, _loopscan
     from gnc_slosh._core.margins import factor_data, loop_margin_kernel
 
