@@ -310,6 +310,8 @@ def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 6
     N = start.size - 1
     if engine is None:
         engine = "numpy" if N <= NUMPY_LOOPS else "numba"
+    if engine not in ("numpy", "numba"):
+        raise ValueError(f"scan: engine = {engine!r}: must be None, 'numpy' or 'numba'")
     if engine == "numpy":
         return scan_numpy(ld, start, grid, cdisk, keep=keep, max_crossings=max_crossings,
                           max_depth=MAX_DEPTH, max_samples=MAX_SAMPLES, peaks=PEAKS)
