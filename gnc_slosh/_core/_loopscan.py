@@ -34,7 +34,7 @@ from ._jit import JIT, log, quiet_compile
 from ._loopdata import SMALL, LoopData, variants
 from ._npscan import scan_numpy
 from ._refine import crossing, disk_value2, golden, keep_peak, peak
-from ._samples import REC, copy, fwrap, gsign, needs_split, psign, record
+from ._samples import REC, copy, fwrap, gsign, needs_split, psign, record, record_grid
 
 __all__ = ["ScanGrid", "ScanBuffers", "scan"]
 
@@ -157,8 +157,7 @@ def _scan_loop(ld, k, sg, out):
     if ng == 0:
         return
     rec = np.empty((ng, REC))
-    for j in range(ng):
-        record(E, grid[i0 + j], log(grid[i0 + j]), rec, j)
+    record_grid(E, grid[i0:i1], rec)
     # depth-first bisection stack: entry t = records 2t (left end), 2t + 1 (right end)
     st = np.empty((2 * _STACK, REC))
     dep = np.empty(_STACK, np.int64)

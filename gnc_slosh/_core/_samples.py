@@ -12,10 +12,13 @@ import math
 
 import numba
 
+import numpy as np
+
 from ._evaluate import ev
 from ._jit import JIT, log, sign, wrap
+from ._npeval import modal_term
 
-__all__ = ["MAX_DPHASE", "MAX_DLOGMAG", "MAG_FLOOR", "MAG_CEIL", "REC", "HERMITE", "record", "copy",
+__all__ = ["MAX_DPHASE", "MAX_DLOGMAG", "MAG_FLOOR", "MAG_CEIL", "REC", "HERMITE", "record", "record_grid", "copy",
            "lnabs", "argm", "gsign", "psign", "needs_split", "fwrap"]
 
 #: Phase change (rad) and log-magnitude change allowed between adjacent grid samples.
@@ -50,6 +53,56 @@ def record(E, w, lw, buf, i):
     buf[i, 4] = L.real * L.real + L.imag * L.imag
     buf[i, 5] = dL.real * L.real + dL.imag * L.imag
     buf[i, 6] = dL.imag * L.real - dL.real * L.imag
+
+
+@numba.njit(**JIT)
+def record_grid(E, w, buf):
+    """:func:`record` at every frequency of ``w`` (ascending, rad/s) into ``buf[:w.size]``;
+    a loop whose factors are all modal is evaluated term by term over all the samples at
+    once (a vectorisable inner loop over the samples; the same sums as :func:`ev`, in the
+    same term order)."""
+    n = w.size
+    for f in range(E.fmap.size):
+        if E.fmap[f] >= 0:              # a factor in Schur form: one sample at a time
+            for j in range(n):
+                record(E, w[j], log(w[j]), buf, j)
+            return
+    w2 = w * w
+    Z, fs = E.Z, E.fstart
+    Lr, Li, Dr, Di = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    gr, gi, hr, hi = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    for f in range(fs.size - 1):
+        for j in range(n):
+            gr[j], gi[j], hr[j], hi[j] = E.d[f], 0.0, 0.0, 0.0
+        for i in range(fs[f], fs[f + 1]):
+            n0, n1, c0, c1 = Z[0, i], Z[1, i], Z[2, i], Z[3, i]
+            for j in range(n):
+                tr, ti, ur, ui = modal_term(n0, n1, c0, c1, w[j], w2[j])
+                gr[j] += tr
+                gi[j] += ti
+                hr[j] += ur
+                hi[j] += ui
+        for j in range(n):
+            G, dG = complex(gr[j], gi[j]), complex(hr[j], hi[j])
+            if f == 0:
+                L, dL = G, dG
+            else:
+                L0, dL0 = complex(Lr[j], Li[j]), complex(Dr[j], Di[j])
+                dL = dL0 * G + L0 * dG
+                L = L0 * G
+            Lr[j], Li[j], Dr[j], Di[j] = L.real, L.imag, dL.real, dL.imag
+    t = E.tau
+    for j in range(n):
+        L, dL = complex(Lr[j], Li[j]), complex(Dr[j], Di[j])
+        if t != 0.0:
+            ph = complex(math.cos(w[j] * t), -math.sin(w[j] * t))
+            L, dL = L * ph, (dL - 1j * t * L) * ph
+        buf[j, 0] = w[j]
+        buf[j, 1] = log(w[j])
+        buf[j, 2], buf[j, 3] = L.real, L.imag
+        buf[j, 4] = L.real * L.real + L.imag * L.imag
+        buf[j, 5] = dL.real * L.real + dL.imag * L.imag
+        buf[j, 6] = dL.imag * L.real - dL.real * L.imag
 
 
 @numba.njit(**JIT)
