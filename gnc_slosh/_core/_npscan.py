@@ -315,9 +315,11 @@ def _peak(ld, loop, a, wq, b, c):
 
 
 def _bisect(ld, R, owner, start, max_depth, max_samples):
-    """Level-by-level bisection of the initial intervals; the accepted intervals as record
-    rows (ia, ib), their loop and initial interval, sorted by loop and frequency, the
-    records and the unresolved count per loop."""
+    """Level-by-level bisection of the initial intervals of all loops.
+
+    Returns the accepted intervals as rows (ia, ib) of the records and their loop, sorted
+    by loop and frequency; all the records (the initial ones ``R`` first); the intervals
+    accepted unresolved (depth or sample budget reached) per loop."""
     N = start.size - 1
     j = np.flatnonzero(owner[1:] == owner[:-1]) + 1
     ia, ib, key, dep = j - 1, j, j, np.zeros(j.size, np.int64)
