@@ -34,6 +34,7 @@ to a full eigen-decomposition on that block.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba
 import numpy as np
@@ -54,7 +55,8 @@ MAX_BORDER = 6
 #: Points per chunk of blocks on a worker thread at least.
 _MIN_POINTS = 1024
 #: Compile options: cached, IEEE semantics kept except reassociation and contraction.
-_JIT = dict(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc", "contract", "arcp"})
+_JIT: dict[str, Any] = dict(cache=True, nogil=True, error_model="numpy",
+                            fastmath={"reassoc", "contract", "arcp"})
 
 
 @numba.njit(**_JIT)
@@ -429,7 +431,7 @@ def follow(Q2, Q1, Q0, F, anchors, lam0, *, ends=None, w=None, sel=None, step=0.
         Q2, Q1, Q0 = (Q[:, order][:, :, order] for Q in (Q2, Q1, Q0))
         F, w = F[:, order], w[:, order]
         sel = np.argsort(order)[sel]
-    args = [np.require(x, float, ["C", "W"]) for x in (Q2, Q1, Q0, F)]
+    args: list[Any] = [np.require(x, float, ["C", "W"]) for x in (Q2, Q1, Q0, F)]
     shared = ends is None
     anchors = np.asarray(anchors, np.int64)
     starts, ends = (anchors[:-1], anchors[1:]) if shared else (anchors, np.asarray(ends))

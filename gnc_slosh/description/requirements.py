@@ -205,6 +205,9 @@ class DesignOptions(ArrayEq):
         the verification on the exact loop passes.
     omega_n, bandwidth : float
         Start PD natural frequency and complementary-sensitivity weight corner, rad/s.
+    verify_step : float
+        The verification also runs between the trajectory times, every ``verify_step`` s
+        (0: at the trajectory times only), s.
     """
 
     times: np.ndarray | None = None
@@ -217,6 +220,7 @@ class DesignOptions(ArrayEq):
     design_margin_deg: float = 2.0
     omega_n: float = 2.0
     bandwidth: float = 8.0
+    verify_step: float = 0.0
 
     def __post_init__(self):
         c = Check("DesignOptions")
@@ -236,7 +240,10 @@ class DesignOptions(ArrayEq):
                    time_limit=c.number("time_limit", self.time_limit, positive=True),
                    omega_n=c.number("omega_n", self.omega_n, positive=True, bound="frequency"),
                    bandwidth=c.number("bandwidth", self.bandwidth, positive=True,
-                                      bound="frequency"))
+                                      bound="frequency"),
+                   verify_step=c.number("verify_step", self.verify_step, bound="time"))
+        if self.verify_step < 0:
+            c.fail("verify_step", self.verify_step, "must be >= 0 s (0: the trajectory times)")
         _below(self, c, design_margin_db=6.0, design_margin_deg=20.0)
 
 

@@ -329,6 +329,9 @@ _SECTIONS = [
            "Design tightening of the phase margin."),
         _k("omega_n", _N, "rad/s", "2", "> 0", "Natural frequency of the start PD."),
         _k("bandwidth", _N, "rad/s", "8", "> 0", "Complementary-sensitivity weight corner."),
+        _k("verify_step", _N, "s", "0", ">= 0", "Also verify between the trajectory times, "
+           "every verify_step s (the gains are interpolated in time; 0: trajectory times "
+           "only)."),
     )),
     Section("requirements.dispersions", "[dispersions]", "Dispersed vehicles in the same run: "
             "once the nominal loop is verified at every time, the samples of a dispersion file "

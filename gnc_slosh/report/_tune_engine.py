@@ -260,14 +260,15 @@ class _Designer:
         kw = dict(actuator=req.actuator, delay=req.hardware.delay, disk_alpha=self.disk_alpha,
                   W_T=self.W_T, max_iter=opt.max_iter, sections=self.sections,
                   omega_max=req.structure.omega_max, zeta_max=req.structure.zeta_max)
-        warm = [] if theta0 is None else [theta0]
+        warm = [] if theta0 is None else (list(theta0) if isinstance(theta0, list)
+                                          else [theta0])
         pd = [initial_pd(models[0], omega_n=f * opt.omega_n, sections=self.sections)
               for f in (1.0, 0.5, 2.0)]
         feasible = None
         if self.bands and self.sections:
             # a PD start destabilises the lightly damped mode of a gain-stabilised band: find a
             # stabilising start that meets the constraints first (phase 1), notched starts too
-            feasible = self._phase1(lc, models, warm + self._notched(models[0]) + pd)
+            feasible = self._phase1_warm(lc, models, warm, self._notched(models[0]) + pd)
         starts = ([feasible.theta] if feasible is not None and feasible.stable else []) + warm + pd
         r = self._hinf(models, starts, lc, kw)
         if r is None or lc.worst(r.theta) > 0:
@@ -301,6 +302,15 @@ class _Designer:
                                 omega_lowpass=g * lowest, sections=self.sections,
                                 omega_max=self.req.structure.omega_max)
                 for f in (0.5, 0.8, 1.2) for g in (0.5, 0.9)]
+
+    def _phase1_warm(self, lc, models, warm, cold):
+        """Phase 1 from each warm start on its own (the one with the smaller violation wins:
+        a new point between two designs follows the neighbour it suits best), else from the
+        cold starts."""
+        found = [f for f in (self._phase1(lc, models, [th]) for th in warm) if f.stable]
+        if found:
+            return min(found, key=lambda f: lc.worst(f.theta))
+        return self._phase1(lc, models, cold)
 
     def _phase1(self, lc, models, starts):
         req = self.req
@@ -343,6 +353,15 @@ class _Designer:
                                         disk_alpha=kw["disk_alpha"], W_T=kw["W_T"])
                   for m in models]
         return closed_loop_norm(plants, self.block, theta)
+
+
+def _verification_times(traj, step):
+    """The trajectory times, and with ``step > 0`` a grid of that step between them, s."""
+    if not step > 0:
+        return traj
+    n = int(math.floor((traj[-1] - traj[0]) / step + 1e-9))
+    grid = traj[0] + step * np.arange(n + 1)
+    return np.unique(np.round(np.concatenate([traj, grid]), 9))
 
 
 def _refinement_times(traj, v, designs, batch):
@@ -418,6 +437,7 @@ def tune(vehicle, req, *, time_limit=None, progress=None) -> TuneResult:
                              f"must cover the trajectory [{t0:g}, {t1:g}] s (gains are "
                              "never extrapolated)")
     spec = None if req.dispersions is None else _load_spec(req)
+    vt = _verification_times(traj, opt.verify_step)
     designer = _Designer(vehicle, req)
     designs: dict[float, tuple] = {}
     history: list[dict] = []
@@ -428,7 +448,10 @@ def tune(vehicle, req, *, time_limit=None, progress=None) -> TuneResult:
             ordered = sorted(final)
             i = ordered.index(t)
             nb = ordered[max(i - 1, 0):i] + ordered[i + 1:i + 2]
-            warm = designs[min(designs, key=lambda s: abs(s - t))][0] if designs else None
+            # warm starts: the nearest design, then the one on the other side of ``t``
+            near = sorted(designs, key=lambda s: abs(s - t))
+            other = [s for s in near[1:] if (s - t) * (near[0] - t) < 0][:1]
+            warm = [designs[s][0] for s in near[:1] + other] or None
             last = "" if not history else (
                 f"; {history[-1]['failing']} failing, {history[-1]['binding']} at "
                 f"{history[-1]['binding_time']:g} s")
@@ -436,19 +459,20 @@ def tune(vehicle, req, *, time_limit=None, progress=None) -> TuneResult:
             designs[t] = designer.design(t, nb, warm)
         pending = []
         ctrl = _controller(req, designs)
-        say(f"verification at {traj.size} times")
-        v = verify(vehicle, ctrl, req)
+        say(f"verification at {vt.size} times")
+        v = verify(vehicle, ctrl, req, vt)
         score = _score(v)
         name, k, amount = v.binding()
         history.append({"design_times": sorted(designs), "failing": int(score[0]),
-                        "binding": name, "binding_time": float(traj[k]),
+                        "binding": name, "binding_time": float(vt[k]),
                         "deficit": amount, "elapsed_s": time.perf_counter() - t_start})
         if best is None or score < best[0]:
             best, stall = (score, ctrl, v, dict(designs)), 0
         else:
             stall += 1
         if score[0] == 0:
-            reason = "verified at every trajectory time"
+            reason = "verified at every trajectory time" + (
+                f" and every {opt.verify_step:g} s between" if opt.verify_step > 0 else "")
             break
         if not auto:
             reason = "fixed design times: verification fails"
@@ -462,7 +486,7 @@ def tune(vehicle, req, *, time_limit=None, progress=None) -> TuneResult:
         if stall >= _STALL:
             reason = f"no progress over {_STALL} refinements"
             break
-        new = _refinement_times(traj, v, designs, _BATCH)
+        new = _refinement_times(vt, v, designs, _BATCH)
         if not new:
             reason = "every failing time is already a design point"
             break
@@ -471,7 +495,7 @@ def tune(vehicle, req, *, time_limit=None, progress=None) -> TuneResult:
     dispersed, joined = None, []
     if spec is not None and score[0] == 0:
         ctrl, v, designs, dispersed, joined, note = _dispersed_rounds(
-            vehicle, req, spec, designer, designs, ctrl, v, say,
+            vehicle, req, spec, vt, designer, designs, ctrl, v, say,
             deadline=t_start + limit, history=history, t_start=t_start)
         reason += note
     t = np.array(sorted(designs))
@@ -496,7 +520,7 @@ def _load_spec(req):
                          f"the dispersion file is not valid: {exc}") from None
 
 
-def _dispersed_rounds(vehicle, req, spec, designer, designs, ctrl, v, say, *, deadline,
+def _dispersed_rounds(vehicle, req, spec, vt, designer, designs, ctrl, v, say, *, deadline,
                       history, t_start):
     """Verify over the dispersion file's samples; while the verdict fails, the worst failing
     samples (at their worst times) join the design point nearest that time, which is designed
@@ -543,14 +567,14 @@ def _dispersed_rounds(vehicle, req, spec, designer, designs, ctrl, v, say, *, de
             say(f"design at t = {td:g} s with {len(trial_extra[td])} dispersed vehicle(s)")
             trial[td] = designer.design(td, nb, designs[td][0], extra=trial_extra[td])
         ctrl2 = _controller(req, trial)
-        v2 = verify(vehicle, ctrl2, req)
+        v2 = verify(vehicle, ctrl2, req, vt)
         if np.any(~v2.ok):
             name, k, amount = v2.binding()
             history.append({"design_times": sorted(trial), "failing": int((~v2.ok).sum()),
-                            "binding": name, "binding_time": float(traj[k]), "deficit": amount,
+                            "binding": name, "binding_time": float(vt[k]), "deficit": amount,
                             "elapsed_s": time.perf_counter() - t_start})
             note = (f"; the design with dispersed vehicles {[a[0] for a in added]} fails the "
-                    f"nominal verification ({deficit_text(name, amount)} at t = {traj[k]:g} "
+                    f"nominal verification ({deficit_text(name, amount)} at t = {vt[k]:g} "
                     "s): not kept")
             break
         designs, ctrl, v, extra = trial, ctrl2, v2, trial_extra

@@ -147,10 +147,10 @@ def _markdown(res, vehicle, req) -> str:
     name, k, amount = v.binding()
     n_bad = int((~v.ok).sum())
     out = [f"# gnc-slosh tune: {req.name} on {vehicle.name}", "",
-           f"gnc_slosh {__version__}; vehicle `{vehicle.source}`; {len(s)} trajectory times "
+           f"gnc_slosh {__version__}; vehicle `{vehicle.source}`; {len(s)} verification times "
            f"{s.times[0]:g}-{s.times[-1]:g} s; loop broken at delta_tvc; run time "
            f"{res.elapsed_s:.0f} s; stop: {res.stop_reason}.", "",
-           "**Verdict: " + _verdict(res, n_bad, len(s)) + "**", "",
+           "**Verdict: " + _verdict(res, n_bad, len(s), _where(req)) + "**", "",
            f"Binding requirement: **{name}** at t = {s.times[k]:g} s: "
            f"{deficit_text(name, amount)}.", ""]
     out += _requirements_md(req)
@@ -187,7 +187,7 @@ def _markdown(res, vehicle, req) -> str:
                            f"at t = {s.times[j]:g} s, short by {_f(float(d[j]))} {unit}")
         out.append("")
     cols = _columns(res)
-    out += ["## Achieved margins at every trajectory time", "",
+    out += [f"## Achieved margins at {_where(req)}", "",
             "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for row in zip(*cols.values()):
         out.append("| " + " | ".join(_f(float(x)) for x in row) + " |")
@@ -195,14 +195,19 @@ def _markdown(res, vehicle, req) -> str:
     return "\n".join(out)
 
 
-def _verdict(res, n_bad, n):
+def _where(req):
+    step = req.design.verify_step
+    return "every trajectory time" + (f" and every {step:g} s between" if step > 0 else "")
+
+
+def _verdict(res, n_bad, n, where):
     dv = res.dispersed
     if n_bad:
         return f"requirements violated at {n_bad} of {n} times."
     if dv is None:
-        return "verified at every trajectory time."
-    return "verified at every trajectory time" + (" and over the dispersed vehicles." if dv.met
-                                                  else ", but NOT over the dispersed vehicles.")
+        return f"verified at {where}."
+    return f"verified at {where}" + (" and over the dispersed vehicles." if dv.met
+                                     else ", but NOT over the dispersed vehicles.")
 
 
 def _dispersed_md(res, req):
@@ -258,7 +263,7 @@ def write_tune_report(res: TuneResult, vehicle: Vehicle, req: TuneRequirements,
     """
     header = [f"Scheduled attitude controller designed by gnc-slosh tune ({__version__})",
               f"for {vehicle.source} with the requirements {req.source};",
-              "verified at every trajectory time: " + (
+              f"verified at {_where(req)}: " + (
                   "yes" if not np.any(~res.verification.ok) else "NO, see report.md"),
               *(["over the dispersed vehicles: " + ("yes" if res.dispersed.met else
                                                    "NO, see report.md")]
@@ -299,7 +304,7 @@ def _run(args) -> int:
     where = f"t = {times[k]:g} s"
     files = ", ".join(str(p) for p in paths)
     if res.ok:
-        print(f"tune {req.name} on {vehicle.name}: verified at every trajectory time with "
+        print(f"tune {req.name} on {vehicle.name}: verified at {_where(req)} with "
               f"{res.design_times.size} design points in {res.elapsed_s:.0f} s; wrote {files}")
         return 0
     if not np.any(~v.ok):
