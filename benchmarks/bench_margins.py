@@ -43,6 +43,15 @@ grid over the whole band evaluated by the same dense solves, sign changes refine
 Run: ``python benchmarks/bench_margins.py [--n 10000] [--check 25] [--local-points 2001]
 [--out DIR]``; timings only, interleaved rounds, optionally beside CPU burners (a loaded
 machine): ``python benchmarks/bench_margins.py --n 1000 --interleaved 3 [--burners 1]``.
+
+Floor under load (issue 17, item 3; ``--interleaved 3 --burners 1``, 10,000 loops, this 2-core
+machine, December 2026): with one CPU burner the process gets about one core, so the relevant
+ratio is the one-thread one.  In the same runs the two batched plant eigenvalue problems per
+loop alone (the ``LAPACK floor`` line, no scanning at all) come to 50-108x
+``stability_margins`` on one thread over eight runs, i.e. they use 46-100 % of a 50x budget;
+the scan costs about 89 us per loop against about 68 us for the eigenvalues (257 refined samples,
+about 362 evaluations per loop).  50x in every loaded run would need the whole scan within 0-1.2x
+the eigenvalue time; it is 1.3-2x (measured: 32.3x default threads, 28.4x one thread).
 """
 
 from __future__ import annotations

@@ -161,6 +161,7 @@ def _req(tmp_path, gm=6.0, pm=30.0, times='"auto"'):
     ("[[gain_stabilisation]]\nomega_min = 20.0\nomega_max = 10.0\nmax_gain_db = -6\n",
      "gain_stabilisation[0].omega_max", "10.0"),
     ("[structure]\nsection = 2\n", "structure.section", "sections"),
+    ("[design]\nverify_step = -0.5\n", "design.verify_step", "-0.5"),
 ])
 def test_requirements_errors_name_file_field_value(tmp_path, text, field, value):
     p = tmp_path / "bad_req.toml"
@@ -405,3 +406,10 @@ def test_bundled_expendable_tuned_controller_is_verified(tmp_path):
         L = loop_transfer(stack.at(i), ctrl, t)
         g = np.abs(np.squeeze(control.frequency_response(L.L, w).complex))
         assert 20 * np.log10(g.max()) <= band.max_gain_db + 1e-6, t
+
+
+def test_verification_times_include_the_trajectory_and_the_step_grid():
+    from gnc_slosh.report._tune_engine import _verification_times
+    traj = np.array([0.0, 0.7, 2.0])
+    assert np.array_equal(_verification_times(traj, 0.0), traj)
+    assert np.allclose(_verification_times(traj, 0.5), [0.0, 0.5, 0.7, 1.0, 1.5, 2.0])
