@@ -63,6 +63,9 @@ _STALL = 3
 #: Auto refinement adds at most this many design points per verification (one per run of
 #: consecutive failing times).
 _BATCH = 4
+#: A design point that itself fails the verification is designed again (from its neighbours)
+#: at most this many times.
+_REDO = 2
 
 
 @dataclass(frozen=True, eq=False)
@@ -442,19 +445,27 @@ def tune(vehicle, req, *, time_limit=None, progress=None) -> TuneResult:
     designs: dict[float, tuple] = {}
     history: list[dict] = []
     best, stall, reason = None, 0, ""
+    redone: dict[float, int] = {}
     while True:
         final = set(designs) | set(pending)
         for t in sorted(pending):   # the time limit is checked between verifications
             ordered = sorted(final)
             i = ordered.index(t)
             nb = ordered[max(i - 1, 0):i] + ordered[i + 1:i + 2]
-            # warm starts: the nearest design, then the one on the other side of ``t``
-            near = sorted(designs, key=lambda s: abs(s - t))
+            # warm starts: the nearest other design, then the one on the other side of ``t``
+            near = sorted((s for s in designs if s != t), key=lambda s: abs(s - t))
             other = [s for s in near[1:] if (s - t) * (near[0] - t) < 0][:1]
             warm = [designs[s][0] for s in near[:1] + other] or None
             last = "" if not history else (
                 f"; {history[-1]['failing']} failing, {history[-1]['binding']} at "
                 f"{history[-1]['binding_time']:g} s")
+            if t in designs:   # a design point that fails itself: again, from its neighbours
+                say(f"redesign at t = {t:g} s ({len(designs)} points{last})")
+                redone[t] = redone.get(t, 0) + 1
+                again = designer.design(t, nb, warm)
+                if again[2] < designs[t][2]:
+                    designs[t] = again
+                continue
             say(f"design at t = {t:g} s ({len(designs) + 1} points{last})")
             designs[t] = designer.design(t, nb, warm)
         pending = []
@@ -487,10 +498,15 @@ def tune(vehicle, req, *, time_limit=None, progress=None) -> TuneResult:
             reason = f"no progress over {_STALL} refinements"
             break
         new = _refinement_times(vt, v, designs, _BATCH)
-        if not new:
-            reason = "every failing time is already a design point"
+        redo = [float(vt[k]) for k in np.flatnonzero(~v.ok)
+                if float(vt[k]) in designs and redone.get(float(vt[k]), 0) < _REDO]
+        if not new and not redo:
+            reason = (f"every failing time is a design point, designed {_REDO + 1} times")
             break
-        pending = new[:max(1, opt.max_points - len(designs))]
+        pending = new[:max(0, opt.max_points - len(designs))] + redo[:_BATCH]
+        if not pending:
+            reason = f"max_points = {opt.max_points} design points reached"
+            break
     score, ctrl, v, designs = best
     dispersed, joined = None, []
     if spec is not None and score[0] == 0:
