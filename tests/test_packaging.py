@@ -23,6 +23,7 @@ def test_bundled_files_are_package_data_and_the_checkout_links_to_them():
                      "demonstrator_controller": "controller",
                      "demonstrator_hinf_controller": "controller",
                      "expendable_controller": "controller",
+                     "expendable_tuned_controller": "controller",
                      "demonstrator_dispersions": "dispersions",
                      "expendable_dispersions": "dispersions",
                      "demonstrator_trajectory": "trajectory",

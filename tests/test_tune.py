@@ -218,11 +218,10 @@ def test_infeasible_requirements_end_in_bounded_time_with_exit_1(tmp_path, capsy
 @pytest.mark.filterwarnings("ignore::UserWarning")
 @pytest.mark.parametrize("vehicle", [
     "demonstrator",
-    pytest.param("expendable", marks=pytest.mark.xfail(
-        reason="issue 15 item 5 open: the 2-section design misses PM / the -3 dB bending band "
-               "around max-q (t = 73-94 s) within the time limit", strict=False))])
+    "expendable"])
 def test_bundled_tune_runs_verify(vehicle, tmp_path):
-    """The full bundled tune (minutes): exit 0, and ``gnc-slosh margins`` verifies it."""
+    """The full bundled tune (demonstrator about 5 min, expendable about 20 min on 2 cores): exit
+    0, and ``gnc-slosh margins`` verifies it."""
     out = tmp_path / "tune"
     assert main(["tune", vehicle, "--requirements", f"{vehicle}_requirements",
                  "--out", str(out), "--quiet"]) == 0
