@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..dispersions import DispersionResult, make_context, met_with, run_dispersions
+from ..dispersions import Context, DispersionResult, met_with, run_dispersions
 from ..dispersions.perturb import flatten, perturbed_properties
 from ..dispersions.spec import DispersionSpec
 from ..models.stack import pitch_plane_models
@@ -113,9 +113,9 @@ def verify_dispersed(vehicle, ctrl, req, spec: DispersionSpec) -> DispersedVerif
                                                          spec.confidence)))
 
 
-def sample_model(vehicle, ctrl, spec: DispersionSpec, values: np.ndarray, k: int):
+def sample_model(ctx: Context, values: np.ndarray, k: int):
     """Pitch-plane model (``control.StateSpace``) of the dispersed vehicle ``values`` (one
-    sample, the columns of ``spec.names``) at trajectory time index ``k``."""
-    ctx = make_context(vehicle, ctrl, spec)
-    props, _ = perturbed_properties(ctx.bound, vehicle, ctx.props, np.atleast_2d(values))
+    sample, the columns of ``ctx.spec.names``) at time index ``k`` of the context
+    (:func:`gnc_slosh.dispersions.make_context`)."""
+    props, _ = perturbed_properties(ctx.bound, ctx.vehicle, ctx.props, np.atleast_2d(values))
     return pitch_plane_models(flatten(props)).at(int(k))

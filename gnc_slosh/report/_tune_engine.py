@@ -543,7 +543,7 @@ def _dispersed_rounds(vehicle, req, spec, vt, designer, designs, ctrl, v, say, *
     again; a redesign is kept only when the nominal verification still holds at every time.
     Returns the best consistent (controller, verification, designs, dispersed verification,
     joined samples) seen: the verdict first, then the fewest failing samples."""
-    from ..dispersions import sample_values
+    from ..dispersions import make_context, sample_values
     from ._tune_dispersed import sample_model, verify_dispersed
 
     opt = req.dispersions
@@ -570,10 +570,10 @@ def _dispersed_rounds(vehicle, req, spec, vt, designer, designs, ctrl, v, say, *
             break
         trial_extra = {td: list(ms) for td, ms in extra.items()}
         added = []
+        ctx = make_context(vehicle, ctrl, spec)   # the nominal properties, once per round
         for smp, k in worst:
             td = min(designs, key=lambda d: abs(d - traj[k]))
-            trial_extra.setdefault(td, []).append(sample_model(vehicle, ctrl, spec, values[smp],
-                                                               k))
+            trial_extra.setdefault(td, []).append(sample_model(ctx, values[smp], k))
             added.append((smp, float(traj[k]), td))
         trial = dict(designs)
         ordered = sorted(trial)
