@@ -34,7 +34,7 @@ from ._jit import JIT, log, quiet_compile
 from ._loopdata import SMALL, LoopData, variants
 from ._npscan import scan_numpy
 from ._refine import crossing, disk_value2, golden, keep_peak, peak
-from ._samples import REC, copy, fwrap, gsign, needs_split, psign, record, record_grid
+from ._samples import MAG_FLOOR, REC, copy, fwrap, gsign, needs_split, psign, record, record_grid
 
 __all__ = ["ScanGrid", "ScanBuffers", "scan"]
 
@@ -64,12 +64,15 @@ class ScanGrid(NamedTuple):
         Centres ``c`` of the disk functions :math:`|1/(1+L) + c|`.
     keep : bool
         Store the refined samples in ``ScanBuffers.resp_w``, ``resp_L``.
+    pfloor2 : ndarray, shape (N,)
+        Squared phase floor of each loop (:func:`._samples.needs_split`).
     """
 
     start: np.ndarray
     grid: np.ndarray
     cdisk: np.ndarray
     keep: bool
+    pfloor2: np.ndarray
 
 
 class ScanBuffers(NamedTuple):
@@ -149,6 +152,7 @@ def _scan_loop(ld, k, sg, out):
     """Scan of loop ``k`` of ``ld`` (:class:`LoopData`) on the initial grid of ``sg``
     (:class:`ScanGrid`) into row ``k`` of ``out`` (:class:`ScanBuffers`); see :func:`scan`."""
     start, grid, cdisk, keep = sg.start, sg.grid, sg.cdisk, sg.keep
+    pf2 = sg.pfloor2[k]
     ends, resp_w, resp_L = out.ends, out.resp_w, out.resp_L
     nc = cdisk.size
     E = loop_view(ld, k, workspace(ld.ft))
@@ -192,7 +196,7 @@ def _scan_loop(ld, k, sg, out):
             top -= 1
             ia, ib = 2 * top, 2 * top + 1
             dp = dep[top]
-            need = needs_split(st, ia, ib)
+            need = needs_split(st, ia, ib, pf2)
             if need and (dp >= MAX_DEPTH or budget <= 0):
                 unres += 1              # accepted although not resolved
                 need = False
@@ -274,7 +278,7 @@ def _concat_scans(parts, chunk):
 
 
 def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 64,
-         engine: str | None = None):
+         engine: str | None = None, phase_floor=None):
     r"""Refine, locate crossings, wind and find disk peaks for every loop (see module doc).
 
     Parameters
@@ -294,6 +298,9 @@ def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 6
         Implementation: :mod:`._npscan` or the compiled kernels; None: numpy for at most
         ``NUMPY_LOOPS`` loops.  The two agree to rounding (tests/test_margins.py); a stack is
         scanned by one of them whatever its chunking.
+    phase_floor : ndarray, shape (N,), optional
+        Per loop, the :math:`|L|` below which the phase of :math:`L` is not resolved
+        (default ``MAG_FLOOR``; :func:`._samples.needs_split`).
 
     Returns
     -------
@@ -304,8 +311,46 @@ def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 6
         ``n_samples`` (N,); ``unresolved`` (N,) intervals accepted at the depth or sample
         limit while still failing the resolution test; ``response`` flat (idx, omega, L)
         when ``keep``;
-        ``overflow`` (N,) bool where more crossings were found than stored.
+        ``n_gc``, ``n_pc`` (N,) crossings found of each kind.  Every crossing found is
+        returned: a loop with more than ``max_crossings`` of a kind is scanned again with a
+        buffer that holds them all (``overflow`` is then False).
     """
+    N = start.size - 1
+    pf = np.full(N, MAG_FLOOR) if phase_floor is None else np.asarray(phase_floor, float)
+    res = _scan_pass(ld, start, grid, cdisk, keep=keep, max_crossings=max_crossings,
+                     engine=engine, pfloor2=np.ascontiguousarray(pf**2))
+    over = np.flatnonzero(res["overflow"])
+    if over.size == 0:
+        return res
+    # a fixed buffer never decides: the loops that found more crossings are scanned again
+    # with room for all of them (the scan is deterministic, so it finds the same ones)
+    maxc = int(max(np.max(res["n_gc"][over]), np.max(res["n_pc"][over])))
+    sub = scan(ld.take(over), *_sub_grid(start, grid, over), cdisk, keep=False,
+               max_crossings=maxc, engine=engine, phase_floor=pf[over])
+    for name in ("gc", "pc"):
+        idx, w, L = res[name]
+        drop = np.isin(idx, over)
+        si, sw, sL = sub[name]
+        idx = np.concatenate([idx[~drop], over[si]])
+        w, L = np.concatenate([w[~drop], sw]), np.concatenate([L[~drop], sL])
+        o = np.lexsort((w, idx))
+        res[name] = (idx[o], w[o], L[o])
+    res["overflow"] = res["overflow"].copy()
+    res["overflow"][over] = sub["overflow"]
+    return res
+
+
+def _sub_grid(start, grid, rows):
+    """Offsets and flat initial grids of the loops ``rows`` of a flat grid."""
+    n = start[rows + 1] - start[rows]
+    sel = np.concatenate([np.arange(start[r], start[r + 1]) for r in rows]) if rows.size \
+        else np.zeros(0, np.int64)
+    return np.concatenate([[0], np.cumsum(n)]).astype(np.int64), np.asarray(grid)[sel]
+
+
+def _scan_pass(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int,
+               engine: str | None, pfloor2):
+    """One pass of :func:`scan` (crossings beyond ``max_crossings`` counted, not kept)."""
     N = start.size - 1
     if engine is None:
         engine = "numpy" if N <= NUMPY_LOOPS else "numba"
@@ -313,7 +358,8 @@ def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 6
         raise ValueError(f"scan: engine = {engine!r}: must be None, 'numpy' or 'numba'")
     if engine == "numpy":
         return scan_numpy(ld, start, grid, cdisk, keep=keep, max_crossings=max_crossings,
-                          max_depth=MAX_DEPTH, max_samples=MAX_SAMPLES, peaks=PEAKS)
+                          max_depth=MAX_DEPTH, max_samples=MAX_SAMPLES, peaks=PEAKS,
+                          pfloor2=pfloor2)
     if keep and N > KEEP_CHUNK:
         # the response buffers are (loops x the sample limit): bounded chunks of loops
         parts = []
@@ -321,13 +367,14 @@ def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 6
             k1 = min(N, k0 + KEEP_CHUNK)
             sl = slice(k0, k1)
             sub = ld.take(sl)
-            parts.append(scan(sub, start[k0:k1 + 1] - start[k0], grid[start[k0]:start[k1]],
-                              cdisk, keep=True, max_crossings=max_crossings,
-                              engine=engine))
+            parts.append(_scan_pass(sub, start[k0:k1 + 1] - start[k0],
+                                    grid[start[k0]:start[k1]], cdisk, keep=True,
+                                    max_crossings=max_crossings, engine=engine,
+                                    pfloor2=pfloor2[k0:k1]))
         return _concat_scans(parts, KEEP_CHUNK)
     maxc = max_crossings
     sg = ScanGrid(np.ascontiguousarray(start, np.int64), np.ascontiguousarray(grid, float),
-                  np.asarray(cdisk, float), keep)
+                  np.asarray(cdisk, float), keep, np.ascontiguousarray(pfloor2, float))
     width = int(np.max(np.diff(start), initial=0)) + MAX_SAMPLES + 1 if keep else 0
     out = ScanBuffers.empty(N, sg.cdisk.size, maxc, width)
     # loops with every factor modal, then the others (compiled with the Schur path); a
@@ -347,7 +394,7 @@ def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 6
     res = dict(wind=out.wind, L_first=ends[:, 0], L_second=ends[:, 1], L_last=ends[:, 2],
                w_first=ends[:, 3].real, w_second=ends[:, 4].real, disk=out.disk,
                disk_w=out.disk_w, n_samples=out.n_samples, unresolved=out.unresolved,
-               overflow=(out.gc_n > maxc) | (out.pc_n > maxc))
+               overflow=(out.gc_n > maxc) | (out.pc_n > maxc), n_gc=out.gc_n, n_pc=out.pc_n)
     for name, w, L, n in (("gc", out.gc_w, out.gc_L, out.gc_n),
                           ("pc", out.pc_w, out.pc_L, out.pc_n)):
         mask = np.arange(maxc)[None, :] < np.minimum(n, maxc)[:, None]

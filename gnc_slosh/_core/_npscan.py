@@ -104,8 +104,9 @@ def _hidden(fa, fb, da, db, hx):
     return ok & (lo < 0.5 * _min(np.abs(fa), np.abs(fb)))
 
 
-def needs_split(A, B):
-    """:func:`._samples.needs_split` for pairs of records ``A``, ``B`` (M, 7): bool (M,)."""
+def needs_split(A, B, pfloor2):
+    """:func:`._samples.needs_split` for pairs of records ``A``, ``B`` (M, 7) with the phase
+    floors ``pfloor2`` (M,) of their loops: bool (M,)."""
     with np.errstate(all="ignore"):
         out = np.zeros(A.shape[0], bool)
         open_ = np.ones(A.shape[0], bool)
@@ -122,9 +123,10 @@ def needs_split(A, B):
         ma, mb = A[:, 4], B[:, 4]
         decide(~(_min(ma, mb) < _CEIL2), False)
         big = _max(ma, mb) > _FLOOR2
+        bigp = _max(ma, mb) > pfloor2
         ar, ai, br, bi = A[:, 2], A[:, 3], B[:, 2], B[:, 3]
-        decide(big & (_turns(ar, ai, br, bi) | (mb > _EXP_DLOGMAG * ma)
-                      | (ma > _EXP_DLOGMAG * mb)), True)
+        decide((big & ((mb > _EXP_DLOGMAG * ma) | (ma > _EXP_DLOGMAG * mb)))
+               | (bigp & _turns(ar, ai, br, bi)), True)
         decide(_turns(1.0 + ar, ai, 1.0 + br, bi), True)
         finite = np.isfinite(ar) & np.isfinite(ai) & np.isfinite(br) & np.isfinite(bi)
         decide(big & ~finite, True)
@@ -135,7 +137,7 @@ def needs_split(A, B):
                True)
         ha = _argm(A)
         rot = np.arctan2(ar * bi - ai * br, ar * br + ai * bi)
-        decide(big & (A[:, 6] * B[:, 6] < 0.0)
+        decide(bigp & (A[:, 6] * B[:, 6] < 0.0)
                & _hidden(ha, ha + rot, wa * A[:, 6] / ma, wb * B[:, 6] / mb, hx), True)
     return out
 
@@ -314,7 +316,7 @@ def _peak(ld, loop, a, wq, b, c):
     return vbest, xbest
 
 
-def _bisect(ld, R, owner, start, max_depth, max_samples):
+def _bisect(ld, R, owner, start, max_depth, max_samples, pfloor2):
     """Level-by-level bisection of the initial intervals of all loops.
 
     Returns the accepted intervals as rows (ia, ib) of the records and their loop, sorted
@@ -332,7 +334,7 @@ def _bisect(ld, R, owner, start, max_depth, max_samples):
         Rall = parts[0] if len(parts) == 1 else np.concatenate(parts)
         parts = [Rall]
         loop = owner[key]
-        need = needs_split(Rall[ia], Rall[ib])
+        need = needs_split(Rall[ia], Rall[ib], pfloor2[loop])
         cand = need & (dep < max_depth)
         # the budget of each loop to its candidates in frequency order
         ci = np.flatnonzero(cand)
@@ -368,13 +370,15 @@ def _bisect(ld, R, owner, start, max_depth, max_samples):
 
 
 def scan_numpy(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int,
-               max_depth: int, max_samples: int, peaks: int):
+               max_depth: int, max_samples: int, peaks: int, pfloor2):
     r"""The output of :func:`gnc_slosh._core._loopscan.scan`, computed in numpy.
 
     Parameters
     ----------
     ld, start, grid, cdisk, keep, max_crossings
         As :func:`gnc_slosh._core._loopscan.scan`.
+    pfloor2 : ndarray, shape (N,)
+        Squared phase floor of each loop (:func:`._samples.needs_split`).
     max_depth, max_samples : int
         Bisection depth of an initial interval and bisections per loop.
     peaks : int
@@ -398,7 +402,8 @@ def scan_numpy(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: i
     owner = np.repeat(np.arange(N), ng)
     with np.errstate(all="ignore"):
         R0 = _records(ld, owner, grid, np.log(grid))
-    ia, ib, loop, R, unres = _bisect(ld, R0, owner, start, max_depth, max_samples)
+    ia, ib, loop, R, unres = _bisect(ld, R0, owner, start, max_depth, max_samples,
+                                     np.asarray(pfloor2, float))
     A, B = R[ia], R[ib]
     has = ng > 0
     # samples in order: each loop's first grid sample, then the right end of every accepted
@@ -476,7 +481,8 @@ def scan_numpy(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: i
         with np.errstate(invalid="ignore"):
             disk[k, ci], disk_w[k, ci] = np.sqrt(bv[k]), bw[k]
     res.update(disk=disk, disk_w=disk_w, n_samples=nsam.astype(np.int64),
-               unresolved=unres, overflow=(counts[0] > maxc) | (counts[1] > maxc))
+               unresolved=unres, overflow=(counts[0] > maxc) | (counts[1] > maxc),
+               n_gc=counts[0], n_pc=counts[1])
     if keep:
         res["response"] = (sl, S[:, 0].copy(), Ls)
     return res

@@ -170,14 +170,17 @@ def _hidden(fa, fb, da, db, hx):
 
 
 @numba.njit(**JIT)
-def needs_split(S, ia, ib):
+def needs_split(S, ia, ib, pfloor2):
     r"""True when the interval between sample records ``A`` and ``B`` must be bisected.
 
-    Bisect while the phase of :math:`L` or of :math:`1 + L` turns by more than
-    ``MAX_DPHASE`` or :math:`\ln|L|` changes by more than ``MAX_DLOGMAG`` (while
-    :math:`|L| >` ``MAG_FLOOR``), or a cubic-Hermite interpolant (exact derivatives) of
-    :math:`\ln|L|` or :math:`\arg(-L)` hides a pair of crossings; never above
-    :math:`|L| =` ``MAG_CEIL`` at both ends or below a relative width of :math:`10^{-12}`.
+    Bisect while the phase of :math:`1 + L` turns by more than ``MAX_DPHASE``, while
+    :math:`\ln|L|` changes by more than ``MAX_DLOGMAG`` (where :math:`|L| >` ``MAG_FLOOR``),
+    while the phase of :math:`L` turns by more than ``MAX_DPHASE`` (where :math:`|L|^2 >`
+    ``pfloor2``, the loop's phase floor: ``MAG_FLOOR**2`` by default, higher on the scan of a
+    loop with a long delay, whose phase need not be resolved where :math:`|L|` is small), or
+    a cubic-Hermite interpolant (exact derivatives) of :math:`\ln|L|` or :math:`\arg(-L)`
+    hides a pair of crossings; never above :math:`|L| =` ``MAG_CEIL`` at both ends or below a
+    relative width of :math:`10^{-12}`.
     """
     wa, wb = S[ia, 0], S[ib, 0]
     if not (wb > wa * (1 + 1e-12) + 1e-300):
@@ -186,8 +189,11 @@ def needs_split(S, ia, ib):
     if not (min(ma, mb) < _CEIL2):
         return False
     big = max(ma, mb) > _FLOOR2
+    bigp = max(ma, mb) > pfloor2
     ar, ai, br, bi = S[ia, 2], S[ia, 3], S[ib, 2], S[ib, 3]
-    if big and (_turns(ar, ai, br, bi) or mb > _EXP_DLOGMAG * ma or ma > _EXP_DLOGMAG * mb):
+    if big and (mb > _EXP_DLOGMAG * ma or ma > _EXP_DLOGMAG * mb):
+        return True
+    if bigp and _turns(ar, ai, br, bi):
         return True
     if _turns(1.0 + ar, ai, 1.0 + br, bi):
         return True
@@ -201,7 +207,7 @@ def needs_split(S, ia, ib):
     if S[ia, 5] * S[ib, 5] < 0.0 and gsign(S, ia) == gsign(S, ib):
         if _hidden(lnabs(S, ia), lnabs(S, ib), wa * S[ia, 5] / ma, wb * S[ib, 5] / mb, hx):
             return True
-    if big and S[ia, 6] * S[ib, 6] < 0.0:
+    if bigp and S[ia, 6] * S[ib, 6] < 0.0:
         ha = argm(S, ia)
         rot = math.atan2(ar * bi - ai * br, ar * br + ai * bi)
         return _hidden(ha, ha + rot, wa * S[ia, 6] / ma, wb * S[ib, 6] / mb, hx)

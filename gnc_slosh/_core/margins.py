@@ -18,7 +18,8 @@ import numpy as np
 from . import _grid
 from ._evaluate import eval_flat
 from ._loopdata import loop_data
-from ._loopscan import scan
+from ._loopscan import _sub_grid, scan
+from ._samples import MAG_FLOOR
 from ._polezero import pole_zero_residues, zero_problem
 from ._threads import stacked
 from .delay import pade_matrices
@@ -40,6 +41,11 @@ _BASE_POINTS = 40
 #: filter pole was miscounted).
 ORIGIN_TOL = 1e-7
 _PADE_ORDER = 6
+#: Largest delay phase (rad) one (6, 6) Padé section represents (:func:`pade_sections`).
+PADE_X_MAX = 4.0
+#: Most Padé sections of the closed-loop eigenvalue count (96 delay states: a delay-bandwidth
+#: product up to 64 rad); beyond, the count is undefined and the Nyquist count decides.
+MAX_PADE_SECTIONS = 16
 
 
 _MAX_CLUSTER = 6
@@ -328,33 +334,73 @@ def _segment_reduce(ufunc, idx, values, N, init):
     return out
 
 
-def _with_pade(A, B, C, D, tau):
-    """Loops in series with a Pade approximant of their delay (stacks; delay-free loops padded).
+def pade_sections(tau, omega_b):
+    r"""Cascaded :math:`(6, 6)` Padé sections that represent :math:`e^{-j\omega\tau}` to
+    :math:`10^{-5}` rad of phase up to :math:`\omega_b`; shape of ``tau``, int.
 
-    The approximant is :func:`gnc_slosh._core.delay.pade_matrices` of order ``_PADE_ORDER``.
+    Notes
+    -----
+    The :math:`(6, 6)` approximant of :math:`e^{-x}` has a phase error below
+    :math:`8.5\cdot 10^{-6}` rad for :math:`x \le 4` (2.3e-7 at 3, 1.1e-3 at 6; Baker &
+    Graves-Morris 1996, Sec. 1.2), so :math:`k = \lceil \omega_b\tau/4 \rceil` sections of
+    delay :math:`\tau/k` are accurate to that over :math:`[0, \omega_b]`.  The count of
+    closed-loop eigenvalues of the approximant loop equals the exact count when
+    :math:`\omega_b` is the highest gain crossover: above it :math:`|L| < 1`, and the
+    all-pass approximant (:math:`|P| = 1`) cannot add an encirclement of :math:`-1` there.
+    Zero delay (or one of less than :math:`10^{-10}` rad of phase at
+    :math:`\max(1, \omega_b)`): 0 sections.
     """
-    pos = tau > 0
-    if not np.any(pos):
-        return A, B, C, D
-    N, n = A.shape[0], A.shape[-1]
-    q = _PADE_ORDER
-    A2 = np.zeros((N, n + q, n + q))
-    B2 = np.zeros((N, n + q, 1))
-    C2 = np.zeros((N, 1, n + q))
-    D2 = np.array(D, dtype=float)
-    A2[:, :n, :n] = A
-    B2[:, :n] = B
-    C2[:, :, :n] = C
-    # delay-free loops: the extra states are decoupled and stable (eigenvalues -1)
-    A2[:, n:, n:] = -np.eye(q)
-    Ap, Bp, Cp, Dp = pade_matrices(tau[pos], q)
-    A2[pos, n:, n:] = Ap
-    A2[pos, n:, :n] = Bp @ C[pos]
-    B2[pos, n:] = Bp @ D[pos]
-    C2[pos, :, :n] = Dp @ C[pos]
-    C2[pos, :, n:] = Cp
-    D2[pos] = Dp @ D[pos]
-    return A2, B2, C2, D2
+    tau = np.asarray(tau, float)
+    wb = np.where(np.isfinite(omega_b) & (omega_b > 0), omega_b, 0.0)
+    x = wb * tau
+    # a delay whose phase is below 1e-10 rad at max(1 rad/s, the bandwidth) is left out
+    # (its Pade poles, ~1/tau, would overflow: a 5e-324 s delay)
+    use = tau * np.maximum(wb, 1.0) >= 1e-10
+    return np.where(use, np.maximum(1, np.ceil(x / PADE_X_MAX)), 0).astype(np.int64)
+
+
+def _with_pade(A, B, C, D, tau, sections):
+    """Loops in series with ``sections`` cascaded (6, 6) Padé approximants of their delay
+    (:func:`pade_sections`; one number of sections for the whole stack, > 0)."""
+    Ap, Bp, Cp, Dp = pade_matrices(tau / sections, _PADE_ORDER)
+    return series_chain([(A, B, C, D)] + [(Ap, Bp, Cp, Dp)] * int(sections))
+
+
+def _eig_counts(factors, rows, tau, dec, omega_b):
+    r"""Closed-loop eigenvalues with a non-negative real part of the loops ``rows`` (the
+    delay replaced by :func:`pade_sections` Padé sections); NaN where the approximant would
+    need more than ``MAX_PADE_SECTIONS`` sections or the loop is ill-posed
+    (:math:`1 + D = 0`)."""
+    z = np.full(rows.size, np.nan)
+    series = _series_ss([f.take(rows) for f in factors])
+    secs = pade_sections(tau[rows], omega_b[rows])
+    for ns in np.unique(secs):
+        g = np.flatnonzero((secs == ns) & (ns <= MAX_PADE_SECTIONS))
+        if g.size == 0:
+            continue
+        sub = tuple(M[g] for M in series)
+        A, B, C, Dd = sub if ns == 0 else _with_pade(*sub, tau[rows[g]], ns)
+        Dl = Dd[:, 0, 0]
+        k = np.flatnonzero(1.0 + Dl != 0)
+        if A.shape[-1] == 0:
+            z[g[k]] = 0.0
+            continue
+        Acl = A[k] - B[k] @ C[k] / (1.0 + Dl[k])[:, None, None]
+        # a decoupled state has a zero column of Acl too (its C column is zero): its
+        # eigenvalue is exactly 0; a -1 on the diagonal instead leaves the others as
+        # they are (block-triangular) and takes it out of the count
+        dk = np.zeros(Acl.shape[:2], bool)
+        dk[:, :dec.shape[1]] = dec[rows[g[k]]]
+        ii, jj = np.nonzero(dk)
+        Acl[ii, jj, jj] = -1.0
+        ev = stacked(np.linalg.eigvals, Acl)
+        rho = np.maximum(1.0, np.max(np.abs(ev), axis=-1))[:, None]
+        # closed-loop eigenvalues on the imaginary axis, the origin included (an
+        # integrator the loop does not see) are marginal: counted, marginal is not
+        # stable.  States decoupled on purpose (exactly zero columns, e.g. the drift of
+        # an attitude-only loop) were removed before (analysis.margins._drop_decoupled).
+        z[g[k]] = np.sum(ev.real >= -1e-13 * rho, axis=-1)
+    return z
 
 
 def decoupled_mask(A, C):
@@ -382,6 +428,92 @@ def decoupled_mask(A, C):
 def _series_ss(factors):
     """Dense series connection (last factor applied last) of SISO ModalData factors."""
     return series_chain([(f.A, f.B, f.C, f.D) for f in factors])
+
+
+def _splice(sc, rows, sub):
+    """Scan output ``sc`` with the loops ``rows`` replaced by the scan ``sub`` of them."""
+    out = dict(sc)
+    for key, v in sc.items():
+        if key not in sub:
+            continue
+        if isinstance(v, tuple):
+            idx = v[0]
+            drop = np.isin(idx, rows)
+            si = rows[sub[key][0]]
+            parts = [np.concatenate([a[~drop], b]) for a, b in zip(v[1:], sub[key][1:])]
+            idx = np.concatenate([idx[~drop], si])
+            o = np.lexsort((parts[0], idx))
+            out[key] = (idx[o],) + tuple(p[o] for p in parts)
+        else:
+            arr = np.array(v, copy=True)
+            arr[rows] = sub[key]
+            out[key] = arr
+    return out
+
+
+def _rescan_delayed(ld, start, omega, cdisk, sc, rows, *, keep):
+    r"""Scan again the delayed loops ``rows`` that the first scan could not resolve.
+
+    The first scan resolves the phase of :math:`L` wherever :math:`|L| >` ``MAG_FLOOR``;
+    with a long delay that phase turns by :math:`\omega\tau` and exhausts the sample budget
+    (2 s up to 1,000 rad/s: 2e6 rad).  Neither the Nyquist count nor the phase and delay
+    margins need it where :math:`|L| < 1`: there :math:`1 + L` stays in the right half plane
+    (its phase is still resolved) and the gain crossovers are found on :math:`\ln|L|`, which
+    the delay does not change.  So the second scan resolves the phase of :math:`L` only where
+    :math:`|L| \ge 1` (phase floor 1).  The upper gain margin needs the phase crossover of
+    largest :math:`|L| < 1`: the third scan resolves the phase wherever :math:`|L|` exceeds
+    0.9 times the largest such :math:`|L|` the second found, so every crossover above it is
+    found and the margin is exact.  Where the third scan is still unresolved, the second
+    scan's results are kept and the upper gain margin is left undefined (returned mask).
+    """
+    sg = _sub_grid(start, omega, rows)
+    one = scan(ld.take(rows), *sg, cdisk, keep=keep, phase_floor=np.ones(rows.size))
+    gm_open = np.zeros(start.size - 1, bool)
+    best = _segment_reduce(np.maximum, one["pc"][0], np.where(
+        np.abs(one["pc"][2]) < 1.0, np.abs(one["pc"][2]), 0.0), rows.size, 0.0)
+    floor = np.clip(0.9 * best, MAG_FLOOR, 1.0)
+    ok1 = one["unresolved"] == 0
+    two_rows = np.flatnonzero(ok1 & (best > MAG_FLOOR / 0.9))
+    gm_open[rows[~ok1 | (best <= MAG_FLOOR / 0.9)]] = True
+    if two_rows.size:
+        sg2 = _sub_grid(*sg, two_rows)
+        two = scan(ld.take(rows[two_rows]), *sg2, cdisk, keep=keep,
+                   phase_floor=floor[two_rows])
+        good = two["unresolved"] == 0
+        gm_open[rows[two_rows[~good]]] = True
+        if good.any():
+            g = np.flatnonzero(good)
+            one = _splice(one, two_rows[g], _take_scan(two, g))
+    return _splice(sc, rows, one), gm_open
+
+
+def _take_scan(sc, rows):
+    """The loops ``rows`` of a scan output (renumbered 0 ... len(rows) - 1)."""
+    out = {}
+    pos = np.full(sc["wind"].shape[0], -1)
+    pos[rows] = np.arange(rows.size)
+    for key, v in sc.items():
+        if isinstance(v, tuple):
+            keep = np.isin(v[0], rows)
+            out[key] = (pos[v[0][keep]],) + tuple(a[keep] for a in v[1:])
+        else:
+            out[key] = np.asarray(v)[rows]
+    return out
+
+
+def _undetermined_reason(determined, has, nax, resolved, tau, omega_b):
+    """Why neither stability count is defined, per loop ("" where one is)."""
+    why = np.full(determined.shape, "", dtype=object)
+    for k in np.flatnonzero(~determined):
+        nyq = ("undamped open-loop modes on the imaginary axis" if nax[k] else
+               "the frequency scan could not resolve the loop within its sample limit"
+               if has[k] and not resolved[k] else "no finite frequency response")
+        secs = int(pade_sections(tau[k], omega_b[k]))
+        eig = (f"a Pade approximant of the {tau[k]:g} s delay would need {secs} sections "
+               f"(more than {MAX_PADE_SECTIONS})" if secs > MAX_PADE_SECTIONS
+               else "the closed loop is ill-posed (1 + D = 0)")
+        why[k] = f"Nyquist count undefined ({nyq}); eigenvalue count undefined ({eig})"
+    return why
 
 
 def loop_margin_kernel(factors, tau, *, omega_user=None, skew=0.0, eig_check=False,
@@ -477,6 +609,11 @@ def loop_margin_kernel(factors, tau, *, omega_user=None, skew=0.0, eig_check=Fal
     start = np.searchsorted(idx, np.arange(N + 1), side="left")
     cdisk = [-0.5] if skew == 0.0 else [-0.5, 0.5 * (skew - 1.0)]
     sc = scan(ld, start, omega, cdisk, keep=keep_response)
+    long_delay = np.flatnonzero((tau > 0) & (sc["unresolved"] > 0))
+    gm_open = np.zeros(N, bool)
+    if long_delay.size:
+        sc, gm_open = _rescan_delayed(ld, start, omega, cdisk, sc, long_delay,
+                                      keep=keep_response)
     gi, gw, gL = sc["gc"]
     pi_, pw, pL = sc["pc"]
     # phase crossover at omega = 0 (finite, negative L(0))
@@ -531,50 +668,31 @@ def loop_margin_kernel(factors, tau, *, omega_user=None, skew=0.0, eig_check=Fal
     nyq_ok = has & (nax == 0) & np.isfinite(zq) & (np.abs(zq - zr) < 0.2) & resolved
     z_nyq = np.where(nyq_ok, zr, np.nan)
 
-    # closed-loop eigenvalues (a Pade approximant of the delay where there is one)
+    # closed-loop eigenvalues (Pade sections for the delay up to the highest gain crossover)
     z_eig = np.full(N, np.nan)
     need = ~nyq_ok | hidden0
+    omega_b = _segment_reduce(np.maximum, gi, gw, N, 0.0)
     if N and (eig_check or np.any(need)):
         rows = np.arange(N) if eig_check else np.flatnonzero(need)
-        # mypy 2 counts star-unpacked Any as too many
-        series = _series_ss([f.take(rows) for f in factors])
-        # mypy 2 counts star-unpacked Any as too many
-        A, B, C, Dd = _with_pade(*series, tau[rows])  # type: ignore[call-arg]
-        Dl = Dd[:, 0, 0]
-        k = np.flatnonzero(1.0 + Dl != 0)
-        if A.shape[-1]:
-            Acl = A[k] - B[k] @ C[k] / (1.0 + Dl[k])[:, None, None]
-            # a decoupled state has a zero column of Acl too (its C column is zero): its
-            # eigenvalue is exactly 0; a -1 on the diagonal instead leaves the others as
-            # they are (block-triangular) and takes it out of the count
-            dk = np.zeros(Acl.shape[:2], bool)
-            dk[:, :dec.shape[1]] = dec[rows[k]]
-            ii, jj = np.nonzero(dk)
-            Acl[ii, jj, jj] = -1.0
-            ev = stacked(np.linalg.eigvals, Acl)
-            rho = np.maximum(1.0, np.max(np.abs(ev), axis=-1))[:, None]
-            # closed-loop eigenvalues on the imaginary axis, the origin included (an
-            # integrator the loop does not see) are marginal: counted, marginal is not
-            # stable.  States decoupled on purpose (exactly zero columns, e.g. the drift of
-            # an attitude-only loop) were removed before (analysis.margins._drop_decoupled).
-            z_eig[rows[k]] = np.sum(ev.real >= -1e-13 * rho, axis=-1)
-        else:
-            z_eig[rows[k]] = 0.0
-    # stability: both counts where both are valid; the valid one otherwise
-    both = np.isfinite(z_eig) & np.isfinite(z_nyq)
+        z_eig[rows] = _eig_counts(factors, rows, tau, dec, omega_b)
+    # stability: both counts where both are defined, the defined one where only one is
+    # (the documented rule, on every path); neither defined: undetermined (not "unstable")
+    eig_ok = np.isfinite(z_eig)
+    both = eig_ok & nyq_ok
+    determined = eig_ok | nyq_ok | improper
     stable = np.where(both, (z_eig == 0) & (z_nyq == 0),
-                      np.where(np.isfinite(z_nyq), z_nyq == 0, z_eig == 0))
+                      np.where(nyq_ok, z_nyq == 0, eig_ok & (z_eig == 0)))
     stable &= ~improper
-    # with a delay, a scan that could not resolve the loop (sample or depth limit, too many
-    # crossings, non-finite responses) leaves only the Pade-based count, which is wrong once
-    # the delay phase is not resolved: unknown is not stable
-    stable &= ~((tau > 0) & has & ~resolved)
     stable &= np.isfinite(sc["L_last"]) | ~has
-    consistent = both & (z_eig == z_nyq) if eig_check else np.isfinite(z_nyq)
+    # improper or ill-posed loops are decided (unstable); a loop neither count decides is
+    # reported undetermined, and stable is False there
+    reason = _undetermined_reason(determined, has, nax, resolved, tau, omega_b)
+    consistent = both & (z_eig == z_nyq) if eig_check else nyq_ok.copy()
 
     # gain margins
     kc = 1.0 / np.abs(pL)
     gm_up = _segment_reduce(np.minimum, pi_[kc > 1], kc[kc > 1], N, np.inf)
+    gm_up[gm_open] = np.nan          # phase crossovers below |L| = 1 not all resolved
     gm_lo = _segment_reduce(np.maximum, pi_[kc < 1], kc[kc < 1], N, 0.0)
     # phase and delay margins
     phi = np.angle(-gL)
@@ -607,7 +725,9 @@ def loop_margin_kernel(factors, tau, *, omega_user=None, skew=0.0, eig_check=Fal
     for arr in (gm_up, gm_lo, pm, dm, disk, disk_s, wdisk):
         arr[undefined] = np.nan
     return dict(gm_upper=gm_up, gm_lower=gm_lo, pm=pm, dm=dm, disk=disk, disk_skew=disk_s,
-                disk_omega=wdisk, stable=stable, consistent=consistent, z_eig=z_eig,
+                disk_omega=wdisk, stable=stable, determined=determined, reason=reason,
+                gm_upper_resolved=~gm_open,
+                consistent=consistent, z_eig=z_eig,
                 z_nyq=z_nyq, n_rhp=P, n_origin=n0, n_axis=nax, nyq_cw=z_nyq - P,
                 n_decoupled=n_dec,
                 n_samples=sc["n_samples"], gc=(gi, gw, gL), pc=(pi_, pw, pL),

@@ -73,9 +73,12 @@ class LoopMargins(ArrayEq):
     disk_omega : float
         Frequency where the symmetric disk margin is attained, rad/s.
     closed_loop_stable : bool
-        Both the closed-loop eigenvalue count (delay replaced by a Pade approximant) and
-        the Nyquist count must say stable; where one of them is undefined the other
-        decides (undamped open-loop modes make the Nyquist count undefined).
+        Both the closed-loop eigenvalue count (delay replaced by cascaded Pade sections
+        accurate up to the highest gain crossover) and the Nyquist count must say stable;
+        where one of them is undefined the other decides (undamped open-loop modes make the
+        Nyquist count undefined); where both are undefined the verdict is undetermined
+        (``stability_determined`` False, and ``closed_loop_stable`` False: an unknown
+        verdict fails every requirement, but it is not reported as "unstable").
     open_loop_unstable_poles : int
         Open-loop eigenvalues in the open right half plane.
     closed_loop_unstable_poles : int or None
@@ -105,6 +108,11 @@ class LoopMargins(ArrayEq):
         on them (exactly zero columns of A and C, e.g. the lateral drift of an attitude-only
         loop: an eigenvalue exactly 0 that the loop cannot see or move); they are not in
         ``hidden_modes`` and do not enter the verdict.
+    stability_determined : bool
+        At least one of the two counts is defined (or the loop is ill-posed or neutral,
+        hence unstable).
+    stability_note : str
+        Why neither count is defined ("" when the verdict is determined).
     """
 
     gain_margin_upper: float
@@ -128,6 +136,8 @@ class LoopMargins(ArrayEq):
     hidden_modes: np.ndarray = field(default_factory=lambda: np.zeros(0, complex), repr=False)
     removed_states: tuple = ()
     decoupled_states: np.ndarray | None = None
+    stability_determined: bool = True
+    stability_note: str = ""
 
     @property
     def gain_margin_upper_db(self) -> float:
@@ -188,6 +198,10 @@ class MarginStack(ArrayEq):
         A and C, e.g. the drift velocity of an attitude-only loop at lift-off, where no
         aerodynamic force couples it; ``removed_states`` included): their eigenvalue is
         exactly 0 and is left out of the verdict.
+    stability_determined : ndarray of bool, shape (N,) or None
+        As in :class:`LoopMargins` (None: not recorded, every verdict determined).
+    stability_note : ndarray of str, shape (N,) or None
+        As in :class:`LoopMargins`.
     """
 
     gain_margin_upper: np.ndarray
@@ -210,6 +224,8 @@ class MarginStack(ArrayEq):
     response: tuple | None = field(default=None, repr=False)
     removed_states: tuple = ()
     decoupled_states: np.ndarray | None = None
+    stability_determined: np.ndarray | None = None
+    stability_note: np.ndarray | None = field(default=None, repr=False)
 
     def __len__(self) -> int:
         return self.gain_margin_upper.shape[0]
@@ -269,6 +285,9 @@ class MarginStack(ArrayEq):
             delay=float(self.delay[k]),
             removed_states=self.removed_states[0] if len(self.removed_states) == 1 else
             self.removed_states,
+            stability_determined=True if self.stability_determined is None
+            else bool(self.stability_determined[k]),
+            stability_note="" if self.stability_note is None else str(self.stability_note[k]),
         )
 
 
@@ -412,7 +431,8 @@ def _stack_result(r, tau, skew, times, removed=((),)) -> MarginStack:
             np.where(np.isfinite(r["z_nyq"]), r["z_nyq"], r["z_eig"])),
         nyquist_encirclements=r["nyq_cw"] + 0.0, gain_crossovers=r["gc"], phase_crossovers=r["pc"],
         delay=tau, skew=skew, times=t, response=r["grid"], removed_states=tuple(removed),
-        decoupled_states=r["n_decoupled"] + sum(len(f) for f in removed))
+        decoupled_states=r["n_decoupled"] + sum(len(f) for f in removed),
+        stability_determined=r["determined"], stability_note=r["reason"])
 
 
 def series_margins_stack(factors: Iterable[tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike]],
@@ -507,7 +527,11 @@ def loop_margins(L: control.StateSpace | control.TransferFunction, *, delay: flo
     :math:`\min_i (\phi_i \bmod 2\pi)/\omega_{gc,i}`; the disk margin
     :math:`\alpha = 1/\|S + (\sigma - 1)/2\|_\infty` (Seiler, Packard & Gahinet, IEEE
     CSM 2020).  Phase crossovers where :math:`|L| < 10^{-3}` (gain margin above 60 dB)
-    are reported as sampled but not searched exhaustively.
+    are reported as sampled but not searched exhaustively.  With a long delay, whose
+    phase :math:`\omega\tau` would need more samples than the scan allows, the phase of
+    :math:`L` is resolved only where :math:`|L| \ge 1` and, for the upper gain margin, down
+    to 0.9 times the largest :math:`|L| < 1` at a phase crossover
+    (:func:`gnc_slosh._core.margins._rescan_delayed`); every crossing found is kept (no cap).
 
     Examples
     --------
@@ -611,9 +635,13 @@ def _merge_stacks(parts, N, skew, times) -> MarginStack:
     scalar_fields = ["gain_margin_upper", "gain_margin_lower", "phase_margin", "delay_margin",
                      "disk_margin", "disk_margin_skewed", "disk_omega", "closed_loop_stable",
                      "consistent", "open_loop_unstable_poles", "closed_loop_unstable_poles",
-                     "nyquist_encirclements", "delay", "decoupled_states"]
+                     "nyquist_encirclements", "delay", "decoupled_states",
+                     "stability_determined", "stability_note"]
     for f in scalar_fields:
         first = parts[0][1].__dict__[f]
+        if any(res.__dict__[f] is None for _, res in parts):
+            out[f] = None
+            continue
         arr = np.empty(N, dtype=first.dtype)
         for k, res in parts:
             arr[k] = res.__dict__[f]

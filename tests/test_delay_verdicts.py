@@ -1,0 +1,280 @@
+"""Closed-loop verdicts with long loop delays (issue 24).
+
+The oracle of every verdict here is independent of the margin engine: the closed-loop
+eigenvalues of the loop in series with a cascade of python-control Pade approximants
+(``control.pade``, order 6 each, one section per 2 rad of delay phase at the highest
+frequency where |L| >= 0.5, sampled on a dense grid), and, for the delay-margin law, the
+exact relation of a pure delay: it does not move the gain crossovers, so a loop stable with
+delay ``tau0`` and delay margin ``DM0`` is stable for every ``tau < tau0 + DM0`` and its delay
+margin is ``DM0 - (tau - tau0)`` (e.g. Skogestad & Postlethwaite, *Multivariable Feedback
+Control*, 2nd ed. 2005, Sec. 2.4.3).  Tolerances: 1e-9 s on delay margins (the crossovers are
+refined to machine precision), exact integers on the counts.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import control
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from gnc_slosh import load_vehicle, pitch_plane_model
+from gnc_slosh._core import _loopscan
+from gnc_slosh.analysis import loop_margins
+from gnc_slosh.analysis.loop import controller_margins, loop_transfer
+from gnc_slosh.analysis.margins import loop_margins_stack
+from gnc_slosh.description.bundled import bundled_path
+from gnc_slosh.description.controller import load_controller
+from gnc_slosh.properties import flight_point
+
+DM_TOL = 1e-9
+
+
+def _ss(L):
+    return L if isinstance(L, control.StateSpace) else control.ss(L)
+
+
+def oracle_unstable(L, tau):
+    """Closed-loop poles with Re >= 0 of L(s) e^{-s tau} (tau by cascaded Pade sections).
+
+    States with an exactly zero column of A and C (the lateral drift of an attitude loop,
+    eigenvalue exactly 0 whatever the feedback) are dropped first, to a fixed point."""
+    L = _ss(L)
+    A, B, C, D = (np.asarray(M, float) for M in (L.A, L.B, L.C, L.D))
+    keep = np.ones(A.shape[0], bool)
+    while True:
+        drop = keep & np.all(A[keep] == 0, axis=0) & np.all(C == 0, axis=0)
+        if not drop.any():
+            break
+        keep &= ~drop
+    L = control.ss(A[np.ix_(keep, keep)], B[keep], C[:, keep], D)
+    if tau > 0:
+        w = np.logspace(-4, 5, 20000)
+        mag = np.abs(L(1j * w))
+        band = w[mag >= 0.5]
+        wb = band.max() if band.size else 1.0
+        k = max(1, math.ceil(wb * tau / 2.0))
+        num, den = control.pade(tau / k, 6)
+        P = control.ss(control.tf(num, den))
+        for _ in range(k):
+            L = control.series(P, L)
+    cl = control.feedback(L, 1)
+    p = np.linalg.eigvals(cl.A)
+    rho = max(1.0, np.max(np.abs(p)))
+    return int(np.sum(p.real >= -1e-10 * rho))
+
+
+@pytest.fixture(scope="module")
+def demo():
+    v = load_vehicle(bundled_path("demonstrator", "vehicle"))
+    c = load_controller(bundled_path("demonstrator_hinf_controller", "controller"))
+    return v, c
+
+
+def _limit(v, c, t):
+    m = controller_margins(v, c, [t])
+    assert m.closed_loop_stable[0]
+    return c.delay + float(m.delay_margin[0])
+
+
+@pytest.mark.parametrize("t", [10.0, 40.0])
+@pytest.mark.parametrize("tau", [0.10, 0.15, 0.20])
+def test_issue_table_no_false_instability(demo, t, tau):
+    """The table of issue 24: stable below the limit, DM = limit - tau to 1e-9 s, and the
+    verdict agrees with the independent Pade closed loop."""
+    v, c = demo
+    limit = _limit(v, c, t)
+    assert tau < limit
+    ct = dataclasses.replace(c, delay=tau)
+    m = controller_margins(v, ct, [t])
+    assert m.closed_loop_stable[0]
+    assert m.stability_determined[0]
+    assert abs(float(m.delay_margin[0]) - (limit - tau)) < DM_TOL
+    lt = loop_transfer(pitch_plane_model(flight_point(v, t)), ct, t)
+    assert oracle_unstable(lt.L, tau) == 0
+
+
+@pytest.mark.parametrize("t", [10.0, 40.0])
+def test_just_past_the_limit_is_unstable(demo, t):
+    v, c = demo
+    limit = _limit(v, c, t)
+    tau = limit + 2e-3
+    ct = dataclasses.replace(c, delay=tau)
+    m = controller_margins(v, ct, [t])
+    assert not m.closed_loop_stable[0]
+    lt = loop_transfer(pitch_plane_model(flight_point(v, t)), ct, t)
+    z = oracle_unstable(lt.L, tau)
+    assert z > 0
+    assert m.closed_loop_unstable_poles[0] == z
+
+
+def test_unstable_counts_match_the_pade_loop(demo):
+    """89 s with 0.15 s (> 0.02 + DM0 = 0.073 s): unstable, with the closed-loop count of
+    the independent Pade loop, and encirclements = Z - P."""
+    v, c = demo
+    ct = dataclasses.replace(c, delay=0.15)
+    m = controller_margins(v, ct, [89.0])
+    assert not m.closed_loop_stable[0]
+    lt = loop_transfer(pitch_plane_model(flight_point(v, 89.0)), ct, 89.0)
+    z = oracle_unstable(lt.L, 0.15)
+    assert m.closed_loop_unstable_poles[0] == z
+    assert m.nyquist_encirclements[0] == z - m.open_loop_unstable_poles[0]
+
+
+def test_every_entry_point_gives_the_same_verdict(demo):
+    """loop_margins, loop_margins_stack and controller_margins on the same loops."""
+    v, c = demo
+    times = [10.0, 40.0, 89.0]
+    ct = dataclasses.replace(c, delay=0.15)
+    stack = controller_margins(v, ct, times)
+    for k, t in enumerate(times):
+        lt = loop_transfer(pitch_plane_model(flight_point(v, t)), ct, t)
+        one = loop_margins(lt.L, delay=lt.delay)
+        L = _ss(lt.L)
+        st_ = loop_margins_stack(L.A[None], L.B[None], L.C[None], L.D[None], delay=lt.delay)
+        assert one.closed_loop_stable == bool(stack.closed_loop_stable[k]) \
+            == bool(st_.closed_loop_stable[0])
+        if one.closed_loop_stable:
+            assert abs(one.delay_margin - stack.delay_margin[k]) < DM_TOL
+
+
+# --- long delays, wide bandwidths --------------------------------------------------------
+
+def _wide_loop():
+    """0.2 (s + 1) / s / (s/1000 + 1)^2: |L| ~ 0.2 from 1 to 1,000 rad/s, crossover
+    0.204 rad/s; with 2 s of delay the phase of L turns by ~3e4 rad where |L| > 1e-3."""
+    return control.ss(control.tf([0.2, 0.2], [1e-6, 2e-3, 1.0, 0.0]))
+
+
+def _brute_upper_gm(L, tau):
+    """1 / max |L| over the phase crossovers with |L| < 1, from a dense grid and brentq."""
+    from scipy.optimize import brentq
+    L = _ss(L)
+
+    def val(w):
+        return complex(L(1j * w)) * np.exp(-1j * w * tau)
+
+    w = np.linspace(0.05, 3000.0, 2_000_000)
+    Lw = L(1j * w) * np.exp(-1j * w * tau)
+    im = Lw.imag
+    idx = np.flatnonzero((np.sign(im[1:]) != np.sign(im[:-1])) & (Lw.real[1:] < 0))
+    best = 0.0
+    for i in idx:
+        r = brentq(lambda x: val(x).imag, w[i], w[i + 1], xtol=1e-14, rtol=1e-15)
+        a = abs(val(r))
+        if a < 1.0:
+            best = max(best, a)
+    return 1.0 / best
+
+
+@pytest.mark.parametrize("engine_limit", [10**9, -1], ids=["numpy", "numba"])
+def test_two_second_delay_wide_band(monkeypatch, engine_limit):
+    """2 s of delay and a 1,000 rad/s loop: resolved, stable (DM = DM0 - 2 s), the upper
+    gain margin equal to a dense-grid search, in both scan engines."""
+    monkeypatch.setattr(_loopscan, "NUMPY_LOOPS", engine_limit)
+    L = _wide_loop()
+    m0 = loop_margins(L, delay=0.0)
+    m = loop_margins(L, delay=2.0)
+    assert m.closed_loop_stable and m.stability_determined
+    assert abs(m.delay_margin - (m0.delay_margin - 2.0)) < DM_TOL
+    assert m.nyquist_encirclements == 0
+    gm = _brute_upper_gm(L, 2.0)
+    assert abs(m.gain_margin_upper - gm) <= 1e-7 * gm
+    assert oracle_unstable(L, 2.0) == 0
+
+
+def test_crossings_are_not_capped():
+    """A 0.9 s delay gives hundreds of phase crossovers (the buffer of 64 overflowed and
+    decided the verdict before): every one is returned."""
+    L = _wide_loop()
+    m = loop_margins(L, delay=0.9)
+    assert m.closed_loop_stable
+    assert m.phase_crossover_omega.size > 64
+
+
+# --- the documented rule on every path ---------------------------------------------------
+
+def test_nyquist_undefined_eigenvalues_decide():
+    """An undamped open-loop mode makes the Nyquist count undefined: the eigenvalue count
+    decides (both ways)."""
+    osc = control.tf([1.0], [1.0, 0.0, 4.0])           # undamped mode at 2 rad/s
+    for k, stable in ((0.5, False), (-0.5, False)):
+        L = control.ss(k * osc * control.tf([1.0, 1.0], [0.1, 1.0]))
+        m = loop_margins(L, delay=0.05)
+        assert m.nyquist_encirclements is None
+        assert m.stability_determined
+        assert m.closed_loop_stable == (oracle_unstable(L, 0.05) == 0)
+    # a stabilising lead on the undamped mode: stable by the eigenvalues alone
+    L = control.ss(control.tf([2.0, 0.4], [1.0, 0.0, 4.0]) * control.tf([1.0], [0.01, 1.0]))
+    m = loop_margins(L, delay=0.01)
+    assert m.nyquist_encirclements is None
+    assert m.closed_loop_stable == (oracle_unstable(L, 0.01) == 0)
+    assert m.closed_loop_stable
+
+
+def _phase_stabilised_resonance(tau):
+    """A 25x resonance at 100 rad/s (zeta 0.01) whose phase the delay brings near 0: a
+    delay-bandwidth product of ~68 rad (more Pade sections than the eigenvalue count takes)."""
+    return control.ss(control.tf([0.5 * 1e4], [1.0, 2.0, 1e4]))
+
+
+def test_eigenvalues_undefined_nyquist_decides():
+    tau = (1.5 * math.pi + 20 * math.pi) / 100.0
+    L = _phase_stabilised_resonance(tau)
+    m = loop_margins(L, delay=tau)
+    assert m.stability_determined
+    assert m.nyquist_encirclements is not None
+    assert m.closed_loop_stable == (oracle_unstable(L, tau) == 0)
+
+
+def test_both_undefined_is_undetermined_not_unstable():
+    """Undamped open-loop mode (no Nyquist count) and a delay-bandwidth product beyond the
+    Pade sections (no eigenvalue count): undetermined, with the reason."""
+    tau = 0.9
+    L = control.ss(control.tf([50.0 * 1e4], [1.0, 0.0, 1e4]))     # undamped, |L| > 1 to 700 rad/s
+    m = loop_margins(L, delay=tau)
+    assert not m.stability_determined
+    assert not m.closed_loop_stable
+    assert "Nyquist count undefined" in m.stability_note
+    assert "eigenvalue count undefined" in m.stability_note
+
+
+# --- property tests ----------------------------------------------------------------------
+
+@st.composite
+def stable_loops(draw):
+    k = draw(st.floats(0.2, 5.0))
+    z = draw(st.floats(0.05, 5.0))
+    p = draw(st.floats(5.0, 200.0))
+    wn = draw(st.floats(2.0, 100.0))
+    zeta = draw(st.sampled_from([1e-3, 0.02, 0.3]))
+    tau0 = draw(st.floats(0.0, 0.3))
+    L = control.tf([k, k * z], [1.0, p, 0.0]) * control.tf([wn**2], [1.0, 2 * zeta * wn, wn**2])
+    return control.ss(L), tau0
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(stable_loops(), st.floats(0.05, 0.95))
+def test_delay_margin_law_and_counts(loop, f):
+    """Random stable loops with delay tau0: stable for tau0 + f DM0 (f < 1) with DM = (1 - f)
+    DM0, unstable just past tau0 + DM0; the Nyquist count equals the Pade eigenvalue count."""
+    L, tau0 = loop
+    m0 = loop_margins(L, delay=tau0)
+    assume(m0.closed_loop_stable and np.isfinite(m0.delay_margin) and m0.delay_margin > 1e-3)
+    assume(m0.delay_margin < 20.0)
+    tau = tau0 + f * m0.delay_margin
+    m = loop_margins(L, delay=tau)
+    assert m.closed_loop_stable
+    assert abs(m.delay_margin - (1 - f) * m0.delay_margin) < DM_TOL
+    assert oracle_unstable(L, tau) == 0
+    over = tau0 + m0.delay_margin * 1.01 + 1e-4
+    mo = loop_margins(L, delay=over)
+    z = oracle_unstable(L, over)
+    assert z > 0
+    assert not mo.closed_loop_stable
+    if mo.nyquist_encirclements is not None:
+        assert mo.closed_loop_unstable_poles == z
