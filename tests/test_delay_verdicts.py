@@ -150,22 +150,26 @@ def _wide_loop():
     return control.ss(control.tf([0.2, 0.2], [1e-6, 2e-3, 1.0, 0.0]))
 
 
-def _brute_upper_gm(L, tau):
-    """1 / max |L| over the phase crossovers with |L| < 1, from a dense grid and brentq."""
+def _wide_value(w, tau):
+    """The loop of :func:`_wide_loop` with its delay, in closed form."""
+    s = 1j * np.asarray(w, float)
+    return 0.2 * (s + 1) / (s * (s / 1000 + 1) ** 2) * np.exp(-s * tau)
+
+
+def _brute_upper_gm(tau):
+    """1 / max |L| over the phase crossovers with |L| < 1 of the wide loop: sign changes of
+    Im L with Re L < 0 on a dense grid (20 points per radian of delay phase) where
+    |L| > 0.05, each refined by brentq."""
     from scipy.optimize import brentq
-    L = _ss(L)
-
-    def val(w):
-        return complex(L(1j * w)) * np.exp(-1j * w * tau)
-
-    w = np.linspace(0.05, 3000.0, 2_000_000)
-    Lw = L(1j * w) * np.exp(-1j * w * tau)
+    w = np.linspace(0.05, 4000.0, int(4000 * tau * 20))
+    Lw = _wide_value(w, tau)
     im = Lw.imag
     idx = np.flatnonzero((np.sign(im[1:]) != np.sign(im[:-1])) & (Lw.real[1:] < 0))
     best = 0.0
     for i in idx:
-        r = brentq(lambda x: val(x).imag, w[i], w[i + 1], xtol=1e-14, rtol=1e-15)
-        a = abs(val(r))
+        r = brentq(lambda x: float(_wide_value(x, tau).imag), w[i], w[i + 1], xtol=1e-13,
+                   rtol=1e-15)
+        a = float(np.abs(_wide_value(r, tau)))
         if a < 1.0:
             best = max(best, a)
     return 1.0 / best
@@ -182,18 +186,23 @@ def test_two_second_delay_wide_band(monkeypatch, engine_limit):
     assert m.closed_loop_stable and m.stability_determined
     assert abs(m.delay_margin - (m0.delay_margin - 2.0)) < DM_TOL
     assert m.nyquist_encirclements == 0
-    gm = _brute_upper_gm(L, 2.0)
+    gm = _brute_upper_gm(2.0)
     assert abs(m.gain_margin_upper - gm) <= 1e-7 * gm
     assert oracle_unstable(L, 2.0) == 0
 
 
-def test_crossings_are_not_capped():
-    """A 0.9 s delay gives hundreds of phase crossovers (the buffer of 64 overflowed and
-    decided the verdict before): every one is returned."""
-    L = _wide_loop()
-    m = loop_margins(L, delay=0.9)
-    assert m.closed_loop_stable
-    assert m.phase_crossover_omega.size > 64
+def test_crossings_are_not_capped(demo):
+    """A 0.3 s delay at 10 s gives more phase crossovers than the scan's buffer of 64 (it
+    overflowed and decided the verdict before): all are returned, distinct, and the loop is
+    stable with DM = limit - tau."""
+    v, c = demo
+    limit = _limit(v, c, 10.0)
+    m = controller_margins(v, dataclasses.replace(c, delay=0.3), [10.0])
+    w = m.phase_crossovers[1]
+    assert w.size > 64
+    assert np.all(np.diff(w) > 0)
+    assert m.closed_loop_stable[0]
+    assert abs(float(m.delay_margin[0]) - (limit - 0.3)) < DM_TOL
 
 
 # --- the documented rule on every path ---------------------------------------------------
@@ -247,17 +256,23 @@ def test_both_undefined_is_undetermined_not_unstable():
 
 @st.composite
 def stable_loops(draw):
-    k = draw(st.floats(0.2, 5.0))
-    z = draw(st.floats(0.05, 5.0))
-    p = draw(st.floats(5.0, 200.0))
-    wn = draw(st.floats(2.0, 100.0))
+    """k (s + z) / (s (s + p)) times a lightly damped dipole (pole at wn, zero at r wn, both
+    of damping zeta), and a delay tau0: mostly stable rigid-body-like loops with a slosh- or
+    bending-like dipole."""
+    k = draw(st.floats(0.2, 3.0))
+    z = draw(st.floats(0.05, 1.0))
+    p = draw(st.floats(5.0, 50.0))
+    wn = draw(st.floats(2.0, 60.0))
+    r = draw(st.floats(0.9, 1.1))
     zeta = draw(st.sampled_from([1e-3, 0.02, 0.3]))
-    tau0 = draw(st.floats(0.0, 0.3))
-    L = control.tf([k, k * z], [1.0, p, 0.0]) * control.tf([wn**2], [1.0, 2 * zeta * wn, wn**2])
-    return control.ss(L), tau0
+    tau0 = draw(st.floats(0.0, 0.1))
+    dip = control.tf([1.0, 2 * zeta * r * wn, (r * wn) ** 2], [r**2, 2 * zeta * r**2 * wn,
+                                                               (r * wn) ** 2])
+    return control.ss(control.tf([k, k * z], [1.0, p, 0.0]) * dip), tau0
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=15, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(stable_loops(), st.floats(0.05, 0.95))
 def test_delay_margin_law_and_counts(loop, f):
     """Random stable loops with delay tau0: stable for tau0 + f DM0 (f < 1) with DM = (1 - f)

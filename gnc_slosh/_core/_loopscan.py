@@ -196,7 +196,7 @@ def _scan_loop(ld, k, sg, out):
             top -= 1
             ia, ib = 2 * top, 2 * top + 1
             dp = dep[top]
-            need = needs_split(st, ia, ib, pf2)
+            need = needs_split(st, ia, ib, pf2, E.tau)
             if need and (dp >= MAX_DEPTH or budget <= 0):
                 unres += 1              # accepted although not resolved
                 need = False

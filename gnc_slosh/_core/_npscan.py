@@ -104,9 +104,9 @@ def _hidden(fa, fb, da, db, hx):
     return ok & (lo < 0.5 * _min(np.abs(fa), np.abs(fb)))
 
 
-def needs_split(A, B, pfloor2):
+def needs_split(A, B, pfloor2, tau):
     """:func:`._samples.needs_split` for pairs of records ``A``, ``B`` (M, 7) with the phase
-    floors ``pfloor2`` (M,) of their loops: bool (M,)."""
+    floors ``pfloor2`` (M,) and delays ``tau`` (M,) of their loops: bool (M,)."""
     with np.errstate(all="ignore"):
         out = np.zeros(A.shape[0], bool)
         open_ = np.ones(A.shape[0], bool)
@@ -126,7 +126,7 @@ def needs_split(A, B, pfloor2):
         bigp = _max(ma, mb) > pfloor2
         ar, ai, br, bi = A[:, 2], A[:, 3], B[:, 2], B[:, 3]
         decide((big & ((mb > _EXP_DLOGMAG * ma) | (ma > _EXP_DLOGMAG * mb)))
-               | (bigp & _turns(ar, ai, br, bi)), True)
+               | (bigp & ((tau * (wb - wa) > MAX_DPHASE) | _turns(ar, ai, br, bi))), True)
         decide(_turns(1.0 + ar, ai, 1.0 + br, bi), True)
         finite = np.isfinite(ar) & np.isfinite(ai) & np.isfinite(br) & np.isfinite(bi)
         decide(big & ~finite, True)
@@ -334,7 +334,7 @@ def _bisect(ld, R, owner, start, max_depth, max_samples, pfloor2):
         Rall = parts[0] if len(parts) == 1 else np.concatenate(parts)
         parts = [Rall]
         loop = owner[key]
-        need = needs_split(Rall[ia], Rall[ib], pfloor2[loop])
+        need = needs_split(Rall[ia], Rall[ib], pfloor2[loop], ld.tau[loop])
         cand = need & (dep < max_depth)
         # the budget of each loop to its candidates in frequency order
         ci = np.flatnonzero(cand)

@@ -170,15 +170,17 @@ def _hidden(fa, fb, da, db, hx):
 
 
 @numba.njit(**JIT)
-def needs_split(S, ia, ib, pfloor2):
+def needs_split(S, ia, ib, pfloor2, tau):
     r"""True when the interval between sample records ``A`` and ``B`` must be bisected.
 
     Bisect while the phase of :math:`1 + L` turns by more than ``MAX_DPHASE``, while
     :math:`\ln|L|` changes by more than ``MAX_DLOGMAG`` (where :math:`|L| >` ``MAG_FLOOR``),
     while the phase of :math:`L` turns by more than ``MAX_DPHASE`` (where :math:`|L|^2 >`
     ``pfloor2``, the loop's phase floor: ``MAG_FLOOR**2`` by default, higher on the scan of a
-    loop with a long delay, whose phase need not be resolved where :math:`|L|` is small), or
-    a cubic-Hermite interpolant (exact derivatives) of :math:`\ln|L|` or :math:`\arg(-L)`
+    loop with a long delay, whose phase need not be resolved where :math:`|L|` is small) or
+    the delay ``tau`` alone turns it by more than ``MAX_DPHASE`` there (the angle between the
+    two samples is known only modulo :math:`2\pi`: a delay turning it by a whole turn between
+    samples would hide every crossing in between), or a cubic-Hermite interpolant (exact derivatives) of :math:`\ln|L|` or :math:`\arg(-L)`
     hides a pair of crossings; never above :math:`|L| =` ``MAG_CEIL`` at both ends or below a
     relative width of :math:`10^{-12}`.
     """
@@ -193,7 +195,7 @@ def needs_split(S, ia, ib, pfloor2):
     ar, ai, br, bi = S[ia, 2], S[ia, 3], S[ib, 2], S[ib, 3]
     if big and (mb > _EXP_DLOGMAG * ma or ma > _EXP_DLOGMAG * mb):
         return True
-    if bigp and _turns(ar, ai, br, bi):
+    if bigp and (tau * (wb - wa) > MAX_DPHASE or _turns(ar, ai, br, bi)):
         return True
     if _turns(1.0 + ar, ai, 1.0 + br, bi):
         return True
