@@ -7,7 +7,7 @@ import pytest
 
 ANALYSES = Path(__file__).resolve().parents[1] / "analyses"
 #: Scripts too long for the default run (smoke-run with -m slow).
-SLOW = {"hydroelastic_figures.py", "synthesis_demonstrator.py"}
+SLOW = {"hydroelastic_figures.py", "synthesis_demonstrator.py", "delay_sweep.py"}
 
 
 def _load(path):

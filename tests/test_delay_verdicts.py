@@ -293,3 +293,22 @@ def test_delay_margin_law_and_counts(loop, f):
     assert not mo.closed_loop_stable
     if mo.nyquist_encirclements is not None:
         assert mo.closed_loop_unstable_poles == z
+
+
+def test_delay_sweep_no_false_instability(tmp_path):
+    """analyses/delay_sweep.py on the demonstrator H-infinity schedule, every 4th time, delays
+    0-0.95 of each limit: no loop called unstable, DM = limit - tau to 1e-9 s, every loop
+    unstable 0.1 % above its limit (the full sweep of both bundled schedules is the slow smoke
+    run of tests/test_analyses.py)."""
+    import importlib.util
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / "analyses" / "delay_sweep.py"
+    spec = importlib.util.spec_from_file_location("delay_sweep", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    (row,) = mod.main(tmp_path, cases=(("demonstrator", "demonstrator_hinf_controller"),),
+                      every=4, fractions=np.linspace(0.0, 0.95, 6))
+    assert row["unstable_at_tau0"] == 0
+    assert row["false_unstable"] == 0 and row["undetermined"] == 0
+    assert row["dm_errors"] < DM_TOL
+    assert row["missed_unstable"] == 0

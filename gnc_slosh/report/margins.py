@@ -198,7 +198,7 @@ def _markdown(stack, vehicle, ctrl, phases, chk, pngs, break_at=cv.DELTA_TVC) ->
         t = stack.times[sel]
         out.append(
             f"| {name} | {t.min():g}-{t.max():g} | {stack.times[k]:g} | "
-            f"{'yes' if stack.closed_loop_stable[k] else '**no**'} | "
+            f"{_stable_cell(stack, k)} | "
             f"{_fmt(_nan_reduce(np.nanmin, stack.gain_margin_upper_db, sel))} | "
             f"{_fmt(_nan_reduce(np.nanmax, stack.gain_margin_lower_db, sel))} | "
             f"{_fmt(_nan_reduce(np.nanmin, stack.phase_margin_deg, sel))} | "
@@ -209,11 +209,31 @@ def _markdown(stack, vehicle, ctrl, phases, chk, pngs, break_at=cv.DELTA_TVC) ->
             "times); 'worst t' is the time of the smallest disk margin (or the first unstable "
             "time). Margins are undefined where the closed loop is unstable.", ""]
     if not stack.consistent.all():
-        out += [f"Note: at {int((~stack.consistent).sum())} time(s) the Nyquist count and the "
-                "closed-loop eigenvalue count (delay replaced by a Pade approximant) disagree; "
-                "stability there is decided by the Nyquist count.", ""]
+        out += [f"Note: at {int((~stack.consistent).sum())} time(s) the Nyquist count is "
+                "undefined (see the margins user guide); stability there is decided by the "
+                "closed-loop eigenvalue count (delay replaced by Pade sections).", ""]
+    und = _undetermined(stack)
+    if und.size:
+        out += [f"Stability **undetermined** at {und.size} time(s) (neither count is defined; "
+                "counted as a violation, not as unstable): "
+                + "; ".join(f"t = {stack.times[k]:g} s: {stack.stability_note[k]}"  # type: ignore[index]
+                            for k in und[:5]) + (" ..." if und.size > 5 else ""), ""]
     out += ["## Figures", ""] + [f"![{p}]({p})" for p in pngs] + [""]
     return "\n".join(out)
+
+
+def _undetermined(stack: MarginStack) -> np.ndarray:
+    """Indices of the loops whose stability neither count decides."""
+    if stack.stability_determined is None:
+        return np.zeros(0, np.int64)
+    return np.flatnonzero(~np.asarray(stack.stability_determined, bool))
+
+
+def _stable_cell(stack: MarginStack, k: int) -> str:
+    """'yes', '**no**' or '**undetermined**' for loop ``k``."""
+    if stack.stability_determined is not None and not stack.stability_determined[k]:
+        return "**undetermined**"
+    return "yes" if stack.closed_loop_stable[k] else "**no**"
 
 
 def write_report(stack: MarginStack, vehicle: Vehicle, ctrl: Controller,
