@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import control
 import numpy as np
@@ -284,6 +285,7 @@ def test_delay_margin_law_and_counts(loop, f):
     tau = tau0 + f * m0.delay_margin
     m = loop_margins(L, delay=tau)
     assert m.closed_loop_stable
+    assert m.consistent          # the Pade-section eigenvalue count agrees with Nyquist
     assert abs(m.delay_margin - (1 - f) * m0.delay_margin) < DM_TOL
     assert oracle_unstable(L, tau) == 0
     over = tau0 + m0.delay_margin * 1.01 + 1e-4
@@ -312,3 +314,27 @@ def test_delay_sweep_no_false_instability(tmp_path):
     assert row["false_unstable"] == 0 and row["undetermined"] == 0
     assert row["dm_errors"] < DM_TOL
     assert row["missed_unstable"] == 0
+
+
+def test_cli_margins_same_verdict(demo, tmp_path):
+    """gnc-slosh margins with the H-infinity schedule at 0.15 s of delay: stable at 10 and 40 s
+    (the project called both unstable), unstable at 89 s (past its 0.073 s limit)."""
+    import json
+    import subprocess
+    import sys
+    v, c = demo
+    text = Path(c.source).read_text().replace("delay = 0.02", "delay = 0.15")
+    assert "delay = 0.15" in text
+    ctrl = tmp_path / "ctrl.toml"
+    ctrl.write_text(text)
+    out = tmp_path / "out"
+    p = subprocess.run([sys.executable, "-m", "gnc_slosh.cli", "margins", "demonstrator",
+                        "--controller", str(ctrl), "--out", str(out), "--quiet"],
+                       capture_output=True, text=True)
+    assert p.returncode == 1, p.stderr            # a requirement fails at 89 s
+    data = json.loads(next(out.glob("*.json")).read_text())
+    times = np.asarray(data["t_s"], float)
+    stable = np.asarray(data["closed_loop_stable"], bool)
+    for t, want in ((10.0, True), (40.0, True), (89.0, False)):
+        k = int(np.argmin(np.abs(times - t)))
+        assert abs(times[k] - t) < 1e-9 and stable[k] == want, (t, stable[k])

@@ -325,8 +325,9 @@ def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 6
     # a fixed buffer never decides: the loops that found more crossings are scanned again
     # with room for all of them (the scan is deterministic, so it finds the same ones)
     maxc = int(max(np.max(res["n_gc"][over]), np.max(res["n_pc"][over])))
-    sub = scan(ld.take(over), *_sub_grid(start, grid, over), cdisk, keep=False,
-               max_crossings=maxc, engine=engine, phase_floor=pf[over])
+    s_start, s_grid = _sub_grid(start, grid, over)
+    sub = scan(ld.take(over), s_start, s_grid, cdisk, keep=False, max_crossings=maxc,
+               engine=engine, phase_floor=pf[over])
     for name in ("gc", "pc"):
         idx, w, L = res[name]
         drop = np.isin(idx, over)
@@ -340,7 +341,7 @@ def scan(ld: LoopData, start, grid, cdisk, *, keep: bool, max_crossings: int = 6
     return res
 
 
-def _sub_grid(start, grid, rows):
+def _sub_grid(start, grid, rows) -> tuple[np.ndarray, np.ndarray]:
     """Offsets and flat initial grids of the loops ``rows`` of a flat grid."""
     n = start[rows + 1] - start[rows]
     sel = np.concatenate([np.arange(start[r], start[r + 1]) for r in rows]) if rows.size \

@@ -29,7 +29,7 @@ import numpy as np
 from ._loopdata import LoopData
 from ._npeval import evaluate
 from ._refine import GOLDEN_ITERS, NEWTON_ITERS, PEAK_ITERS, ROOT_TOL
-from ._samples import HERMITE, MAG_CEIL, MAG_FLOOR, MAX_DLOGMAG, MAX_DPHASE
+from ._samples import HERMITE, MAG_CEIL, MAG_FLOOR, MAX_DELAY_TURN, MAX_DLOGMAG, MAX_DPHASE
 
 __all__ = ["needs_split", "scan_numpy"]
 
@@ -126,7 +126,7 @@ def needs_split(A, B, pfloor2, tau):
         bigp = _max(ma, mb) > pfloor2
         ar, ai, br, bi = A[:, 2], A[:, 3], B[:, 2], B[:, 3]
         decide((big & ((mb > _EXP_DLOGMAG * ma) | (ma > _EXP_DLOGMAG * mb)))
-               | (bigp & ((tau * (wb - wa) > MAX_DPHASE) | _turns(ar, ai, br, bi))), True)
+               | (bigp & ((tau * (wb - wa) > MAX_DELAY_TURN) | _turns(ar, ai, br, bi))), True)
         decide(_turns(1.0 + ar, ai, 1.0 + br, bi), True)
         finite = np.isfinite(ar) & np.isfinite(ai) & np.isfinite(br) & np.isfinite(bi)
         decide(big & ~finite, True)

@@ -19,11 +19,15 @@ from ._jit import JIT, log, sign, wrap
 from ._npeval import modal_term
 
 __all__ = ["MAX_DPHASE", "MAX_DLOGMAG", "MAG_FLOOR", "MAG_CEIL", "REC", "HERMITE", "record", "record_grid", "copy",
-           "lnabs", "argm", "gsign", "psign", "needs_split", "fwrap"]
+           "MAX_DELAY_TURN", "lnabs", "argm", "gsign", "psign", "needs_split", "fwrap"]
 
 #: Phase change (rad) and log-magnitude change allowed between adjacent grid samples.
 MAX_DPHASE = 0.6
 MAX_DLOGMAG = 0.6
+#: Largest turn of the phase of L by the delay alone between two samples where the phase is
+#: resolved (rad): the angle between samples is known modulo 2 pi, so a delay turning it by
+#: more than 2 pi - MAX_DPHASE would hide crossings (:func:`needs_split`).
+MAX_DELAY_TURN = 0.5 * math.pi
 #: Below this |L| the refinement criterion is not enforced (gain margin > 60 dB).
 MAG_FLOOR = 1e-3
 MAG_CEIL = 1e8               # above this |L| the response is not resolved further
@@ -178,7 +182,7 @@ def needs_split(S, ia, ib, pfloor2, tau):
     while the phase of :math:`L` turns by more than ``MAX_DPHASE`` (where :math:`|L|^2 >`
     ``pfloor2``, the loop's phase floor: ``MAG_FLOOR**2`` by default, higher on the scan of a
     loop with a long delay, whose phase need not be resolved where :math:`|L|` is small) or
-    the delay ``tau`` alone turns it by more than ``MAX_DPHASE`` there (the angle between the
+    the delay ``tau`` alone turns it by more than ``MAX_DELAY_TURN`` there (the angle between the
     two samples is known only modulo :math:`2\pi`: a delay turning it by a whole turn between
     samples would hide every crossing in between), or a cubic-Hermite interpolant (exact derivatives) of :math:`\ln|L|` or :math:`\arg(-L)`
     hides a pair of crossings; never above :math:`|L| =` ``MAG_CEIL`` at both ends or below a
@@ -195,7 +199,7 @@ def needs_split(S, ia, ib, pfloor2, tau):
     ar, ai, br, bi = S[ia, 2], S[ia, 3], S[ib, 2], S[ib, 3]
     if big and (mb > _EXP_DLOGMAG * ma or ma > _EXP_DLOGMAG * mb):
         return True
-    if bigp and (tau * (wb - wa) > MAX_DPHASE or _turns(ar, ai, br, bi)):
+    if bigp and (tau * (wb - wa) > MAX_DELAY_TURN or _turns(ar, ai, br, bi)):
         return True
     if _turns(1.0 + ar, ai, 1.0 + br, bi):
         return True

@@ -41,6 +41,8 @@ _BASE_POINTS = 40
 #: filter pole was miscounted).
 ORIGIN_TOL = 1e-7
 _PADE_ORDER = 6
+#: |L| at the first sample of a loop with integrators (:func:`extend_grid`).
+WIND_START_MAG = 100.0
 #: Largest delay phase (rad) one (6, 6) Padé section represents (:func:`pade_sections`).
 PADE_X_MAX = 4.0
 #: Most Padé sections of the closed-loop eigenvalue count (96 delay states: a delay-bandwidth
@@ -301,10 +303,15 @@ def initial_grid(poles, omega_user=None, zeros=None, at0=None):
 
 
 def extend_grid(ld, idx, omega, n_origin):
-    """Extend automatic grids by decades where a crossover may lie outside them.
+    r"""Extend automatic grids by decades where a crossover may lie outside them.
 
     Below the band when the loop has integrators and :math:`|L| < 1` at its lowest
-    frequency (a slow gain crossover), above it when :math:`|L| > 1` at its highest.
+    frequency (a slow gain crossover), above it when :math:`|L| > 1` at its highest.  A
+    loop with integrators and :math:`1 \le |L| <` ``WIND_START_MAG`` at its lowest frequency
+    gets the few octaves below that bring :math:`|L|` above it (at least two): the Nyquist
+    count takes :math:`\arg(1 + L) = \arg L \approx -m\pi/2` at the first sample, which
+    needs :math:`|L| \gg 1` there (a crossover just above the band start left the count
+    undefined, e.g. 0.0027 rad/s with the band from 0.002 rad/s).
     ``ld`` is a :class:`~gnc_slosh._core._loopdata.LoopData`.
     """
     N = ld.tau.shape[0]
@@ -314,12 +321,19 @@ def extend_grid(ld, idx, omega, n_origin):
         Lf = np.abs(eval_flat(ld, np.arange(N), omega[first]))
         Ll = np.abs(eval_flat(ld, np.arange(N), omega[last]))
     lo = np.flatnonzero((n_origin > 0) & (Lf < 1.0))
+    near = np.flatnonzero((n_origin > 0) & (Lf >= 1.0) & (Lf < WIND_START_MAG))
     hi = np.flatnonzero(Ll > 1.0)
     k = 2.0 ** -np.arange(1, 49)          # down to ~3.6e-15 of the band start
     kh = 2.0 ** np.arange(1, 25)          # up to ~1.7e7 times the band end
-    add_i = [np.repeat(lo, k.size), np.repeat(hi, kh.size)]
-    add_w = [(omega[first[lo]][:, None] * k).ravel(), (omega[last[hi]][:, None] * kh).ravel()]
-    if lo.size + hi.size == 0:
+    # |L| grows at least as 1/w below the band (integrators): log2(WIND_START_MAG/|L|)
+    # octaves bring it above WIND_START_MAG
+    with np.errstate(divide="ignore"):
+        nn = np.clip(np.ceil(np.log2(WIND_START_MAG / Lf[near])), 0, 46).astype(np.int64) + 2
+    add_i = [np.repeat(lo, k.size), np.repeat(hi, kh.size), np.repeat(near, nn)]
+    add_w = [(omega[first[lo]][:, None] * k).ravel(), (omega[last[hi]][:, None] * kh).ravel(),
+             np.concatenate([omega[first[r]] * k[:n] for r, n in zip(near, nn)])
+             if near.size else np.zeros(0)]
+    if lo.size + hi.size + near.size == 0:
         return idx, omega
     idx = np.concatenate([idx] + add_i)
     omega = np.concatenate([omega] + add_w)
@@ -378,8 +392,9 @@ def _eig_counts(factors, rows, tau, dec, omega_b):
         g = np.flatnonzero((secs == ns) & (ns <= MAX_PADE_SECTIONS))
         if g.size == 0:
             continue
-        sub = tuple(M[g] for M in series)
-        A, B, C, Dd = sub if ns == 0 else _with_pade(*sub, tau[rows[g]], ns)
+        A, B, C, Dd = (M[g] for M in series)
+        if ns:
+            A, B, C, Dd = _with_pade(A, B, C, Dd, tau[rows[g]], ns)
         Dl = Dd[:, 0, 0]
         k = np.flatnonzero(1.0 + Dl != 0)
         if A.shape[-1] == 0:
@@ -466,8 +481,9 @@ def _rescan_delayed(ld, start, omega, cdisk, sc, rows, *, keep):
     found and the margin is exact.  Where the third scan is still unresolved, the second
     scan's results are kept and the upper gain margin is left undefined (returned mask).
     """
-    sg = _sub_grid(start, omega, rows)
-    one = scan(ld.take(rows), *sg, cdisk, keep=keep, phase_floor=np.ones(rows.size))
+    s_start, s_grid = _sub_grid(start, omega, rows)
+    one = scan(ld.take(rows), s_start, s_grid, cdisk, keep=keep,
+               phase_floor=np.ones(rows.size))
     gm_open = np.zeros(start.size - 1, bool)
     best = _segment_reduce(np.maximum, one["pc"][0], np.where(
         np.abs(one["pc"][2]) < 1.0, np.abs(one["pc"][2]), 0.0), rows.size, 0.0)
@@ -476,8 +492,8 @@ def _rescan_delayed(ld, start, omega, cdisk, sc, rows, *, keep):
     two_rows = np.flatnonzero(ok1 & (best > MAG_FLOOR / 0.9))
     gm_open[rows[~ok1 | (best <= MAG_FLOOR / 0.9)]] = True
     if two_rows.size:
-        sg2 = _sub_grid(*sg, two_rows)
-        two = scan(ld.take(rows[two_rows]), *sg2, cdisk, keep=keep,
+        t_start, t_grid = _sub_grid(s_start, s_grid, two_rows)
+        two = scan(ld.take(rows[two_rows]), t_start, t_grid, cdisk, keep=keep,
                    phase_floor=floor[two_rows])
         good = two["unresolved"] == 0
         gm_open[rows[two_rows[~good]]] = True

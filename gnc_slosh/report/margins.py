@@ -216,7 +216,7 @@ def _markdown(stack, vehicle, ctrl, phases, chk, pngs, break_at=cv.DELTA_TVC) ->
     if und.size:
         out += [f"Stability **undetermined** at {und.size} time(s) (neither count is defined; "
                 "counted as a violation, not as unstable): "
-                + "; ".join(f"t = {stack.times[k]:g} s: {stack.stability_note[k]}"  # type: ignore[index]
+                + "; ".join(f"t = {stack.times[k]:g} s: {_note(stack, k)}"
                             for k in und[:5]) + (" ..." if und.size > 5 else ""), ""]
     out += ["## Figures", ""] + [f"![{p}]({p})" for p in pngs] + [""]
     return "\n".join(out)
@@ -227,6 +227,11 @@ def _undetermined(stack: MarginStack) -> np.ndarray:
     if stack.stability_determined is None:
         return np.zeros(0, np.int64)
     return np.flatnonzero(~np.asarray(stack.stability_determined, bool))
+
+
+def _note(stack: MarginStack, k: int) -> str:
+    """Why the verdict of loop ``k`` is undetermined."""
+    return "" if stack.stability_note is None else str(stack.stability_note[k])
 
 
 def _stable_cell(stack: MarginStack, k: int) -> str:
