@@ -5,8 +5,9 @@ A refactor or a fix must not cost the user speed (issue 24: "none of this slows 
 temporary worktree; both run as ``python -m gnc_slosh.cli ...`` with their own sources first on
 ``PYTHONPATH`` (the same interpreter and installed dependencies), after one warm-up run each
 (numba caches compiled kernels next to the sources, so the warm-up compiles each tree once),
-then interleaved ``--repeat`` times.  Prints the medians and the ratio baseline / this tree
-(> 1: this tree is faster) as ``NN.NNx``.
+then interleaved ``--repeat`` times.  Prints the medians of wall and CPU time (user + system
+of the child, the steadier figure on a shared machine) and the ratios baseline / this tree
+(> 1: this tree is faster) as ``N.NNx``.
 
 Usage::
 
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -30,16 +32,22 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _run(tree: Path, cmd: list[str]) -> float:
+def _cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _run(tree: Path, cmd: list[str]) -> tuple[float, float]:
+    """Wall and CPU seconds (user + system, all threads) of one run of the command."""
     env = dict(os.environ, PYTHONPATH=str(tree))
     with tempfile.TemporaryDirectory() as out:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), _cpu()
         p = subprocess.run([sys.executable, "-m", "gnc_slosh.cli", *cmd, "--out", out],
                            cwd=out, env=env, capture_output=True, text=True)
-        dt = time.perf_counter() - t0
+        dt, dc = time.perf_counter() - t0, _cpu() - c0
     if p.returncode not in (0, 1):          # 1: a requirement violated, still a full run
         raise SystemExit(f"{tree}: {' '.join(cmd)} exited {p.returncode}:\n{p.stderr[-2000:]}")
-    return dt
+    return dt, dc
 
 
 def main(argv=None) -> float:
@@ -64,12 +72,14 @@ def main(argv=None) -> float:
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)],
                            check=False)
-    mb, mn = statistics.median(tb), statistics.median(tn)
     print(f"gnc-slosh {' '.join(cmd)}")
-    print(f"baseline {a.rev}: median {mb:.2f} s of {[round(x, 2) for x in tb]}")
-    print(f"this tree:        median {mn:.2f} s of {[round(x, 2) for x in tn]}")
-    print(f"ratio baseline / this tree: {mb / mn:.2f}x")
-    return mb / mn
+    for i, what in ((0, "wall"), (1, "CPU")):
+        b, n = [x[i] for x in tb], [x[i] for x in tn]
+        mb, mn = statistics.median(b), statistics.median(n)
+        print(f"{what}: baseline {a.rev} median {mb:.2f} s of {[round(x, 2) for x in b]}; "
+              f"this tree median {mn:.2f} s of {[round(x, 2) for x in n]}; "
+              f"ratio baseline / this tree {mb / mn:.2f}x")
+    return statistics.median(x[1] for x in tb) / statistics.median(x[1] for x in tn)
 
 
 if __name__ == "__main__":
