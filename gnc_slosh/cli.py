@@ -19,6 +19,7 @@ from pathlib import Path
 
 from . import __version__
 from .errors import GncSloshError
+from .report._output import check_outputs
 
 #: Modules providing sub-commands, in the order of ``--help``.
 COMMANDS = [
@@ -94,6 +95,7 @@ def main(argv=None) -> int:
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
+            check_outputs(args, args.command)   # output paths before any work (issue 30)
             status = int(args.func(args) or 0)
         _notes(caught)
         sys.stdout.flush()   # a closed pipe shows here, not at interpreter exit

@@ -15,6 +15,7 @@ __all__ = [
     "GncSloshError",
     "InputError",
     "UnknownKeyError",
+    "TomlSyntaxError",
     "PhysicsError",
     "SolverError",
     "closest_key",
@@ -70,6 +71,56 @@ class UnknownKeyError(InputError):
             reason += f"; did you mean '{hint}'?"
         reason += f" (valid keys: {', '.join(valid)})"
         super().__init__(source, field, key, reason)
+
+
+class TomlSyntaxError(InputError):
+    """A TOML input file (vehicle, controller, dispersions, requirements) does not parse.
+
+    The message names the file, the line and the column (1-based) and quotes the line::
+
+        vehicle.toml, line 3, column 8: TOML syntax error: invalid value (line: 'mass = =')
+
+    Parameters
+    ----------
+    source : str
+        The file.
+    message : str
+        The parser's message, without its position.
+    line, column : int or None
+        1-based position of the error (None: at the end of the file).
+    text : str, optional
+        The file's text (the offending line is quoted).
+    """
+
+    def __init__(self, source: str, message: str, line: int | None, column: int | None,
+                 text: str = "") -> None:
+        self.source, self.field, self.value, self.reason = source, "<toml>", None, message
+        self.line, self.column = line, column
+        where = (f"line {line}, column {column}" if line is not None else "end of file")
+        quoted = ""
+        lines = text.splitlines()
+        if line is not None and 0 < line <= len(lines):
+            q = lines[line - 1].strip()
+            quoted = f" (line: {q[:80] + '...' if len(q) > 80 else q!r})"
+        GncSloshError.__init__(self, f"{source}, {where}: TOML syntax error: "
+                                     f"{message[:1].lower() + message[1:]}{quoted}")
+
+    @classmethod
+    def from_decode_error(cls, source: str, exc: ValueError, text: str = "") -> "TomlSyntaxError":
+        """From a ``tomllib.TOMLDecodeError`` (its position read from the attributes of
+        Python >= 3.14, else from the message's ``(at line L, column C)``)."""
+        import re
+        msg = str(exc)
+        line, col = getattr(exc, "lineno", None), getattr(exc, "colno", None)
+        m = re.match(r"^(.*?)\s*\(at (?:line (\d+), column (\d+)|end of document)\)\s*$", msg,
+                     re.S)
+        if m:
+            msg = m.group(1)
+            if line is None and m.group(2):
+                line, col = int(m.group(2)), int(m.group(3))
+        if hasattr(exc, "msg") and isinstance(exc.msg, str):
+            msg = exc.msg
+        return cls(source, msg, line, col, text)
 
 
 class PhysicsError(GncSloshError):

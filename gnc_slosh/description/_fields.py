@@ -17,7 +17,7 @@ from typing import Any, Iterable, Literal, NoReturn, overload
 import numpy as np
 
 from .._validate import BOUNDS, Bound, check_bound, check_count, is_real
-from ..errors import InputError, UnknownKeyError, closest_key
+from ..errors import InputError, TomlSyntaxError, UnknownKeyError, closest_key
 
 __all__ = ["Check", "Table", "FrozenDict", "freeze", "read_only", "read_toml", "set_fields",
            "check_numbers",
@@ -228,7 +228,9 @@ def _plain(v):
 
 def read_toml(path, what: str) -> tuple[dict, str]:
     """The parsed TOML of the input file ``path`` (read defensively,
-    :func:`gnc_slosh._validate.read_text_file`) and its name for error messages."""
+    :func:`gnc_slosh._validate.read_text_file`) and its name for error messages; a syntax
+    error is a :class:`~gnc_slosh.errors.TomlSyntaxError` naming the line and column.  Every
+    TOML reader (vehicle, controller, dispersions, requirements) reads through here."""
     import tomllib
     from pathlib import Path
 
@@ -239,7 +241,7 @@ def read_toml(path, what: str) -> tuple[dict, str]:
     try:
         return tomllib.loads(text), src
     except tomllib.TOMLDecodeError as e:
-        raise InputError(src, "<file>", src, f"TOML syntax error: {e}") from None
+        raise TomlSyntaxError.from_decode_error(src, e, text) from None
 
 
 def set_fields(obj, **values) -> None:

@@ -72,7 +72,6 @@ from __future__ import annotations
 
 import os
 import re
-import tomllib
 import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -83,9 +82,9 @@ from numpy.typing import ArrayLike
 
 from .._compare import ArrayEq
 from ..errors import InputError, UnknownKeyError
-from .._validate import MAX_MODES_PER_TANK, read_text_file
+from .._validate import MAX_MODES_PER_TANK
 from ._fields import (ANY, NONNEGATIVE, OPTIONAL_NONNEGATIVE, OPTIONAL_POSITIVE, POSITIVE, Check,
-                      FrozenDict, Table, check_numbers, rule, set_fields)
+                      FrozenDict, Table, check_numbers, read_toml, rule, set_fields)
 from .schema import keys
 from .trajectory import Trajectory, load_trajectory
 
@@ -571,12 +570,7 @@ def load_vehicle(path: str | os.PathLike[str],
         Any invalid or unknown field, naming the file, the field and the value.
     """
     path = Path(path)
-    src = str(path)
-    text = read_text_file(path, "vehicle file")
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(src, "<toml>", None, f"is not valid TOML ({exc})") from None
+    raw, src = read_toml(path, "vehicle file")
     top = Table(src, "", raw)
     top.check_keys(keys("vehicle"))
     prov = top.table("provenance")

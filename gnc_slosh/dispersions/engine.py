@@ -13,9 +13,10 @@ r"""Distributed dispersion runs on Dask: chunks of samples, one result file per 
 - ``n_workers=0`` evaluates in the calling process without Dask (debugging, small runs).
 
 The evaluation context (vehicle, controller, nominal properties: a few tens of kB) is
-scattered once to every worker; each task receives its rows of the design
-(``chunk_size x d`` floats) and returns its arrays, which the calling process writes to
-``out_dir/chunks/chunk_<first>_<last>.npz`` as they arrive (atomic rename).  A rerun with the
+scattered once to every worker; each task receives a block of rows of the design
+(:func:`block_size` samples: the progress bar ticks per block) and returns its arrays; the
+calling process writes each chunk of ``chunk_size`` samples to
+``out_dir/chunks/chunk_<first>_<last>.npz`` once its blocks are in (atomic rename).  A rerun with the
 same inputs skips the chunks already on disk (``run.json`` records the inputs; a different
 run in the same folder is an error).  Memory per worker is bounded by the chunk size: about
 20 kB per sample and time for the demonstrator's 12-state loops (measured: +33 MB peak for a
@@ -38,6 +39,7 @@ from numpy.typing import ArrayLike
 
 from .. import __version__
 from .._compare import ArrayEq
+from .._core._loopscan import NUMPY_LOOPS
 from ..errors import InputError
 from .evaluate import MARGINS, Context, evaluate_samples, make_context
 from .sampling import sample_values
@@ -105,10 +107,43 @@ class DispersionResult(ArrayEq):
         return int(self.values.shape[0])
 
 
-def _chunk_task(ctx: Context, values, lo: int):
-    """Worker side: evaluate one chunk (module-level so that it pickles by reference)."""
+def _block_task(ctx: Context, values, lo: int, b0: int):
+    """Worker side: evaluate one block of samples (rows ``b0...`` of the chunk starting at
+    ``lo``; module-level so that it pickles by reference)."""
     r = evaluate_samples(ctx, values)
-    return lo, {k: r[k] for k in _FIELDS + ("reason",)}
+    return lo, b0, {k: r[k] for k in _FIELDS + ("reason",)}
+
+
+#: A task holds at least this many loops (samples x times), so that it stays on the compiled
+#: scan of the margin engine (stacks of more than ``NUMPY_LOOPS`` loops, bit-for-bit the results
+#: of a whole chunk) at a cost near that of a whole chunk.  Measured on the demonstrator
+#: (111 times, one thread, warm): 36 ms per sample in tasks of 16 samples, 41-42 ms in tasks of
+#: 4 (444 loops), 50 ms in tasks of 3, 114 ms in tasks of one sample (numpy scan).
+TASK_LOOPS = 2 * NUMPY_LOOPS
+
+
+def block_size(chunk_size: int, n_times: int) -> int:
+    """Samples per task: the fewest whose loops exceed :data:`TASK_LOOPS`, at most a chunk.
+
+    Parameters
+    ----------
+    chunk_size : int
+        Samples per chunk file.
+    n_times : int
+        Flight times per sample.
+
+    Returns
+    -------
+    int
+        ``min(chunk_size, ceil(TASK_LOOPS / n_times))`` (5 for the demonstrator's 111 times).
+
+    Notes
+    -----
+    Progress is counted in samples and advances when a task's samples are finished, so the
+    task is the granularity of the progress bar: tasks of one sample each would tick per
+    sample but cost three times the CPU (module constant :data:`TASK_LOOPS`).
+    """
+    return max(1, min(chunk_size, -(-TASK_LOOPS // max(1, n_times))))
 
 
 def _digest(ctx, values, chunk_size) -> str:
@@ -161,7 +196,8 @@ def run_dispersions(vehicle: Vehicle, controller: Controller, spec: DispersionSp
     times : array_like, optional
         Flight times, s (default: the trajectory's own).
     chunk_size : int
-        Samples per task (bounds the memory of a worker).
+        Samples per chunk file (the unit of resumption); each chunk is evaluated in tasks of
+        :func:`block_size` samples (which bounds the memory of a worker).
     out_dir : path, optional
         Folder of the per-chunk files (``chunks/``) and ``run.json``; a rerun resumes.
         Without it, nothing is written.
@@ -174,7 +210,9 @@ def run_dispersions(vehicle: Vehicle, controller: Controller, spec: DispersionSp
     connect_timeout : float
         s, for ``scheduler``.
     progress : bool
-        Show a progress bar (tqdm) on standard error.
+        Show a progress bar (tqdm) on standard error, counted in samples: it advances when
+        the samples of a task are finished (:func:`block_size`), resumed chunks counted at
+        the start.
 
     Returns
     -------
@@ -220,7 +258,11 @@ def run_dispersions(vehicle: Vehicle, controller: Controller, spec: DispersionSp
                 with np.load(f, allow_pickle=False) as z:
                     done[lo] = {k: z[k] for k in _FIELDS + ("reason",)}
     todo = [lo for lo in starts if lo not in done]
-    bar = _bar(len(starts), len(done), progress)
+    block = block_size(chunk_size, ctx.times.size)
+    tasks = [(lo, b0, min(b0 + block, lo + chunk_size, n)) for lo in todo
+             for b0 in range(lo, min(lo + chunk_size, n), block)]
+    bar = _bar(n, sum(min(lo + chunk_size, n) - lo for lo in done), progress)
+    parts: dict[int, dict[int, dict]] = {}
 
     def store(lo, res):
         if chunk_dir is not None:
@@ -231,14 +273,23 @@ def run_dispersions(vehicle: Vehicle, controller: Controller, spec: DispersionSp
                      values=values[lo:lo + chunk_size])
             os.replace(tmp, f)
         done[lo] = res
+
+    def receive(lo, b0, res):
+        """A block is finished: tick its samples; a chunk whose blocks are all in is stored."""
+        got = parts.setdefault(lo, {})
+        got[b0] = res
         if bar is not None:
-            bar.update(1)
+            bar.update(len(res["reason"]))
+        if sum(len(r["reason"]) for r in got.values()) == min(lo + chunk_size, n) - lo:
+            blocks = [got[k] for k in sorted(got)]
+            store(lo, {k: np.concatenate([b[k] for b in blocks]) for k in blocks[0]})
+            del parts[lo]
 
     try:
-        if todo and client is None and scheduler is None and n_workers == 0:
-            for lo in todo:
-                store(*_chunk_task(ctx, values[lo:lo + chunk_size], lo))
-        elif todo:
+        if tasks and client is None and scheduler is None and n_workers == 0:
+            for lo, b0, b1 in tasks:
+                receive(*_block_task(ctx, values[b0:b1], lo, b0))
+        elif tasks:
             own: Any = None
             cluster: Any = None
             if client is None:
@@ -250,10 +301,10 @@ def run_dispersions(vehicle: Vehicle, controller: Controller, spec: DispersionSp
             try:
                 from distributed import as_completed
                 ctx_f = cl.scatter(ctx, broadcast=True)
-                futs = [cl.submit(_chunk_task, ctx_f, values[lo:lo + chunk_size], lo,
-                                  pure=False) for lo in todo]
+                futs = [cl.submit(_block_task, ctx_f, values[b0:b1], lo, b0, pure=False)
+                        for lo, b0, b1 in tasks]
                 for fut in as_completed(futs):
-                    store(*fut.result())
+                    receive(*fut.result())
                     fut.release()
             finally:
                 if own is not None:
@@ -274,7 +325,7 @@ def _bar(total, initial, enabled):
     if not enabled:
         return None
     from tqdm import tqdm
-    return tqdm(total=total, initial=initial, unit="chunk", desc="dispersions", leave=False)
+    return tqdm(total=total, initial=initial, unit="sample", desc="dispersions", leave=False)
 
 
 def _assemble(ctx, values, done, starts, seed, method) -> DispersionResult:

@@ -79,7 +79,6 @@ stacked loop.  Unknown keys and unknown targets are errors naming the closest va
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -87,7 +86,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError, UnknownKeyError, closest_key
-from .._validate import read_text_file
+from ..description._fields import read_toml
 from ..description.schema import DISPERSION_TARGETS, keys
 
 __all__ = ["Parameter", "DispersionSpec", "load_dispersions", "dispersions_from_dict",
@@ -484,11 +483,6 @@ def load_dispersions(path: str | Path) -> DispersionSpec:
         Unreadable file, TOML syntax error, unknown key or target (the closest valid one
         named), ``lo > hi``, a non-positive sigma, a missing justification.
     """
-    p = Path(path)
-    src = str(p)
-    text = read_text_file(p, "dispersion file")   # binary, non-UTF-8, directory, empty...
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise InputError(src, "<file>", src, f"TOML syntax error: {e}") from None
+    # binary, non-UTF-8, directory, empty, syntax errors with line and column...
+    data, src = read_toml(Path(path), "dispersion file")
     return dispersions_from_dict(data, src)

@@ -9,6 +9,7 @@ structured-singular-value or interval method (MATLAB ``wcdiskmargin``), out of s
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -104,7 +105,8 @@ class WorstCase(ArrayEq):
 def worst_case(ctx: Context, result: DispersionResult, *, margin: str = "disk_margin",
                n_starts: int = 3, n_times: int = 2, corners: bool | None = None,
                max_evaluations: int = 150,
-               xtol: float = 1e-3) -> WorstCase:
+               xtol: float = 1e-3,
+               progress: Callable[[int, int], None] | None = None) -> WorstCase:
     r"""Bounded local search for the vehicle of smallest ``margin``.
 
     Parameters
@@ -126,6 +128,11 @@ def worst_case(ctx: Context, result: DispersionResult, *, margin: str = "disk_ma
         Per start.
     xtol : float
         Tolerance of the search in normalised box coordinates.
+    progress : callable, optional
+        Called as ``progress(evaluated, planned)`` after every evaluation: the vehicles
+        evaluated so far and the planned number (corners, ``n_starts`` searches of at most
+        about ``max_evaluations`` each, the final check; Powell may exceed its budget by a
+        line search, and a search that starts unstable ends at once).
 
     Returns
     -------
@@ -161,10 +168,17 @@ def worst_case(ctx: Context, result: DispersionResult, *, margin: str = "disk_ma
     t_idx = np.sort(np.argsort(key_t, kind="stable")[:max(1, n_times)])
     sub = make_context(ctx.vehicle, ctx.controller, spec, ctx.times[t_idx])
     count = [0]
+    if corners is None:
+        corners = d <= 6
+    planned = ((2 ** d if corners else 0) + (min(n_starts, len(result)) + corners)
+               * (max_evaluations + 1) + 1)
 
-    def evaluate(x):                       # x: (S, d) in parameter units
+    def evaluate(x, context=sub):          # x: (S, d) in parameter units
+        r = evaluate_samples(context, x)
         count[0] += x.shape[0]
-        return evaluate_samples(sub, x)
+        if progress is not None:
+            progress(count[0], max(planned, count[0]))
+        return r
 
     def fun(v):
         x = lo + np.clip(v, 0, 1) * (hi - lo)
@@ -175,8 +189,6 @@ def worst_case(ctx: Context, result: DispersionResult, *, margin: str = "disk_ma
     starts = [(f"sample {i}", (result.values[i] - lo) / width)
               for i in np.argsort(obj, kind="stable")[:n_starts]]
     best = (np.inf, None, "")
-    if corners is None:
-        corners = d <= 6
     if corners:
         grid = np.array(np.meshgrid(*[[0.0, 1.0]] * d, indexing="ij")).reshape(d, -1).T
         vals = _objective_values(evaluate(lo + grid * (hi - lo)), margin)
@@ -194,8 +206,7 @@ def worst_case(ctx: Context, result: DispersionResult, *, margin: str = "disk_ma
         if r.fun < best[0]:
             best = (float(r.fun), np.clip(r.x, 0, 1), label)
     x = lo + best[1] * (hi - lo)
-    res = evaluate_samples(make_context(ctx.vehicle, ctx.controller, spec, ctx.times), x[None])
-    count[0] += 1
+    res = evaluate(x[None], make_context(ctx.vehicle, ctx.controller, spec, ctx.times))
     a = res[margin][0] if margin != "gain_margin_lower" else 1.0 / res[margin][0]
     a = np.where(res["closed_loop_stable"][0], a, -np.inf)
     k = int(np.nanargmin(np.where(np.isnan(a), np.inf, a)))

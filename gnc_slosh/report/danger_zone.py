@@ -22,6 +22,7 @@ from ..description.bundled import resolve
 from ..errors import InputError
 from ._atomic import ReportFiles
 from ._progress import Progress
+from ._output import output_option
 
 if TYPE_CHECKING:
     import argparse
@@ -259,6 +260,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
                    "(default: the vehicle's own)")
     p.add_argument("--modes", type=int, help="slosh modes per tank (default: the vehicle's)")
     p.add_argument("--bandwidth", type=float, help="control bandwidth to mark, rad/s")
-    p.add_argument("--out", default="danger_zone_report", help="output folder")
+    output_option(p, "--out", default="danger_zone_report",
+                  help="output folder (created; checked before any work)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)

@@ -27,7 +27,7 @@ import os
 import math
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -36,6 +36,7 @@ from ..description import load_vehicle
 from ..description.bundled import resolve
 from ..description.controller import load_controller
 from ..errors import InputError
+from ._output import check_output_folder, output_option
 
 if TYPE_CHECKING:
     import argparse
@@ -94,7 +95,7 @@ def write_report(result: DispersionResult, spec: DispersionSpec, vehicle: Vehicl
                                           verdicts)
     from ..plotting.dispersions import close_figures, dispersion_figures
 
-    out = Path(out_dir)
+    out = check_output_folder(out_dir, option="out_dir", source="dispersions report")
     out.mkdir(parents=True, exist_ok=True)
     req = ctrl.requirements
     p, c = spec.probability, spec.confidence
@@ -119,11 +120,7 @@ def write_report(result: DispersionResult, spec: DispersionSpec, vehicle: Vehicl
 
     # per time
     cols = {"t [s]": result.times}
-    units: dict[str, tuple[str, Callable[[np.ndarray], np.ndarray]]] = {
-        "gain_margin_upper": ("dB", lambda a: 20 * np.log10(a)),
-             "gain_margin_lower": ("dB", lambda a: 20 * np.log10(a)),
-             "phase_margin": ("deg", np.degrees), "delay_margin": ("s", lambda a: a),
-             "disk_margin": ("-", lambda a: a)}
+    units = PRESENTATION
     with np.errstate(divide="ignore", invalid="ignore"):
         for f in MARGINS:
             u, conv = units[f]
@@ -140,10 +137,13 @@ def write_report(result: DispersionResult, spec: DispersionSpec, vehicle: Vehicl
     # per sample
     scol = {"sample [-]": np.arange(len(result)), "physical [-]": result.valid.astype(int),
             "reason [-]": result.reason}
+    unit_of = {prm.target: prm.unit for prm in spec.parameters}
     for j, name in enumerate(result.names):
-        scol[f"{name} [-]"] = result.values[:, j]
-    for f in MARGINS:
-        scol[f"worst_{f} [SI]"] = mins[f]
+        scol[f"{name} [{unit_of.get(name, '-')}]"] = result.values[:, j]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for f in MARGINS:
+            u, conv = units[f]
+            scol[f"worst_{f} [{u}]"] = conv(mins[f])
     _write_csv(out / "samples.csv", scol)
     np.savez_compressed(out / "samples.npz", names=np.array(result.names), values=result.values,
                         reason=result.reason, times=result.times,
@@ -191,6 +191,25 @@ def write_report(result: DispersionResult, spec: DispersionSpec, vehicle: Vehicl
 
 #: Largest number of loci drawn per panel of the Nichols cloud (the worst samples first).
 CLOUD_SAMPLES = 200
+
+
+def _db(a: np.ndarray) -> np.ndarray:
+    """20 log10 of gain ratios; the infinite sentinels (unstable, infinite margin) kept."""
+    a = np.asarray(a, float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(np.isinf(a), a, 20 * np.log10(np.where(np.isinf(a), 1.0, a)))
+
+
+def _same(a: np.ndarray) -> np.ndarray:
+    return np.asarray(a, float)
+
+
+#: Unit and conversion of each margin field in the tables (the CSV convention of
+#: :mod:`gnc_slosh.conventions`: gain margins in dB, phase margins in deg, the rest SI).
+PRESENTATION: dict[str, tuple[str, Callable[[np.ndarray], np.ndarray]]] = {
+    "gain_margin_upper": ("dB", _db), "gain_margin_lower": ("dB", _db),
+    "phase_margin": ("deg", np.degrees), "delay_margin": ("s", _same),
+    "disk_margin": ("-", _same)}
 
 
 def _nichols_cloud(result, spec, vehicle, ctrl):
@@ -332,6 +351,8 @@ def _run(args) -> int:
         if v is not None and v < (0 if key == "workers" else 1):
             raise InputError("gnc-slosh dispersions", f"--{key.replace('_', '-')}", v,
                              "must be a positive integer" if key != "workers" else "must be >= 0")
+    if not args.quiet and args.scheduler is None:
+        compile_notice(args.workers)
     result = run_dispersions(vehicle, ctrl, spec, samples=args.samples, seed=args.seed,
                              method=args.method, chunk_size=args.chunk_size, out_dir=args.out,
                              scheduler=args.scheduler, n_workers=args.workers,
@@ -339,8 +360,9 @@ def _run(args) -> int:
     worst = {}
     if not args.no_worst_case and result.valid.any():
         ctx = make_context(vehicle, ctrl, spec)
-        worst["disk_margin"] = worst_case(ctx, result, margin="disk_margin", n_starts=2,
-                                          max_evaluations=60)
+        with _search_bar(not args.quiet) as tick:
+            worst["disk_margin"] = worst_case(ctx, result, margin="disk_margin", n_starts=2,
+                                              max_evaluations=60, progress=tick)
     paths = write_report(result, spec, vehicle, ctrl, args.out, worst=worst)
     ver = verdicts(result, ctrl.requirements, spec.probability, spec.confidence)
     ok = ver["any"].met
@@ -349,6 +371,62 @@ def _run(args) -> int:
           f"at confidence {spec.confidence:g} ({ver['any'].failures} failing samples); wrote "
           f"{', '.join(str(p) for p in paths)}")
     return 0 if ok else 1
+
+
+def compile_notice(workers: int, *, stream=None) -> bool:
+    """Say on standard error that this run compiles the margin kernels (none cached).
+
+    Parameters
+    ----------
+    workers : int
+        Local worker processes (each compiles; 0: this process).
+    stream : file, optional
+        Default ``sys.stderr``.
+
+    Returns
+    -------
+    bool
+        Whether the notice was written (:func:`gnc_slosh._core._jitcache.uncached_kernels`
+        found a kernel without cached code).
+    """
+    import sys
+
+    from .._core._jitcache import uncached_kernels
+    missing = uncached_kernels()
+    if not missing:
+        return False
+    who = "this process" if workers == 0 else f"each of the {workers} worker processes"
+    print(f"gnc-slosh: first run after an install or upgrade: {who} compiles the margin "
+          f"kernels ({', '.join(missing)}; about 30 s of CPU) before the first sample is "
+          "finished; numba caches them for the next runs", file=stream or sys.stderr,
+          flush=True)
+    return True
+
+
+class _search_bar:
+    """A progress bar (tqdm, standard error) over the evaluations of the worst-case search;
+    ``with _search_bar(enabled) as tick`` gives the ``progress`` callback of
+    :func:`gnc_slosh.dispersions.worst_case.worst_case` (None when disabled)."""
+
+    def __init__(self, enabled: bool):
+        self.enabled = enabled
+        self.bar: Any = None
+
+    def tick(self, done: int, planned: int) -> None:
+        if self.bar is None:
+            from tqdm import tqdm
+            self.bar = tqdm(total=planned, unit="vehicle", desc="worst-case search",
+                            leave=False)
+        if planned != self.bar.total:
+            self.bar.total = planned
+        self.bar.update(done - self.bar.n)
+
+    def __enter__(self) -> Callable[[int, int], None] | None:
+        return self.tick if self.enabled else None
+
+    def __exit__(self, *exc: object) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -368,19 +446,26 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
                     "margins and slosh phase-stability verdicts of every sample at every "
                     "trajectory time, and report statistics, order-statistics verdicts, the "
                     "worst case and sensitivities.")
-    p.add_argument("vehicle", help="vehicle TOML file")
-    p.add_argument("--controller", required=True, help="controller TOML file")
-    p.add_argument("--dispersions", required=True, help="dispersion TOML file")
-    p.add_argument("--trajectory", help="trajectory CSV (default: the vehicle's own)")
+    p.add_argument("vehicle", help="vehicle TOML file or bundled vehicle name "
+                   "(e.g. demonstrator; list them with gnc-slosh vehicles)")
+    p.add_argument("--controller", required=True, help="controller TOML file or bundled "
+                   "controller name (e.g. demonstrator_hinf_controller)")
+    p.add_argument("--dispersions", required=True, help="dispersion TOML file or bundled "
+                   "dispersions name (e.g. demonstrator_dispersions)")
+    p.add_argument("--trajectory", help="trajectory CSV or bundled trajectory name "
+                   "(default: the vehicle's own)")
     p.add_argument("--samples", type=int, help="number of samples (default: the file's)")
     p.add_argument("--seed", type=int, help="seed (default: the file's)")
     p.add_argument("--method", help="lhs, sobol or random (default: the file's)")
     p.add_argument("--workers", type=int, default=2,
                    help="workers of the embedded local Dask cluster (0: no Dask; default 2)")
-    p.add_argument("--chunk-size", type=int, default=16, help="samples per task (default 16)")
+    p.add_argument("--chunk-size", type=int, default=16,
+                   help="samples per chunk file, the unit a rerun resumes from (default 16)")
     p.add_argument("--scheduler", help="address of an existing dask.distributed scheduler "
                    "(e.g. tcp://10.0.0.5:8786)")
     p.add_argument("--no-worst-case", action="store_true", help="skip the local search")
-    p.add_argument("--out", default="dispersions_report", help="output folder")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    output_option(p, "--out", default="dispersions_report",
+                  help="output folder (created; checked before any work)")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bars (samples, worst-case search) and no compile notice")
     p.set_defaults(func=_run)

@@ -37,6 +37,7 @@ from ..description.controller import load_controller, requirement_ratios
 from ..errors import InputError
 from ._atomic import ReportFiles
 from ._progress import Progress
+from ._output import output_option
 
 if TYPE_CHECKING:
     import argparse
@@ -351,6 +352,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
                    metavar="{" + ",".join(BREAK_POINTS) + "}",
                    help="signal at which the loop is broken: delta_tvc (plant input, default) "
                         "or one sensor, the other feedback paths closed")
-    p.add_argument("--out", default="margins_report", help="output folder")
+    output_option(p, "--out", default="margins_report",
+                  help="output folder (created; checked before any work)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)

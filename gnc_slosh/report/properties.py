@@ -15,6 +15,7 @@ from ..description import load_vehicle
 from ..description.bundled import resolve
 from ..properties import frozen_time_properties
 from ._atomic import ReportFiles
+from ._output import output_option
 
 if TYPE_CHECKING:
     import argparse
@@ -102,5 +103,6 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
                    "(default: the vehicle's own)")
     p.add_argument("--step", type=float, help="time step of the table, s (default: the "
                    "trajectory's own times)")
-    p.add_argument("--csv", help="also write every property to this CSV file")
+    output_option(p, "--csv", kind="file",
+                  help="also write every property to this CSV file (checked before any work)")
     p.set_defaults(func=_run)

@@ -35,6 +35,7 @@ from ..errors import InputError
 from ._atomic import ReportFiles
 from ._progress import Progress
 from ._tune_engine import SCALES, UNITS, TuneResult, deficit_text, tune
+from ._output import output_option
 
 __all__ = ["register", "controller_toml", "write_tune_report"]
 
@@ -335,7 +336,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("vehicle", help="vehicle TOML file or bundled vehicle name")
     p.add_argument("--requirements", required=True,
                    help="requirements TOML file or bundled name (e.g. expendable_requirements)")
-    p.add_argument("--out", default="tune_report", help="output folder")
+    output_option(p, "--out", default="tune_report",
+                  help="output folder (created; checked before any work)")
     p.add_argument("--time-limit", type=float, default=None,
                    help="wall-clock limit, s (default: the requirements' design.time_limit)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

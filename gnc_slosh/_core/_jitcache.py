@@ -1,0 +1,45 @@
+"""Whether the compiled kernels are in numba's cache (a first run compiles them).
+
+The margin engine's compiled scan and the stacked pole/zero kernels are compiled on their
+first call after an install or an upgrade and cached by numba (``cache=True``, see
+:mod:`._jit`); the commands announce that compile (issue 30) so that a first run which
+shows no progress for half a minute is not taken for a hang.
+"""
+
+from __future__ import annotations
+
+__all__ = ["uncached_kernels"]
+
+
+def _entry_points():
+    """The kernels a dispersion run (stacks of more than ``NUMPY_LOOPS`` loops) compiles."""
+    from . import _loopscan, _polezero
+    return {"loop scan": _loopscan._scan, "pole/zero residues": _polezero._residues,
+            "pole/zero zeros": _polezero._zero_problem}
+
+
+def uncached_kernels() -> list[str]:
+    """The entry-point kernels with no cached machine code for the current sources.
+
+    Returns
+    -------
+    list of str
+        Their descriptions; empty when every one is in numba's cache (index file present,
+        its source stamp current, at least one compiled signature).  A kernel whose cache
+        cannot be inspected counts as uncached.
+
+    Notes
+    -----
+    Reads numba's cache index (``Dispatcher._cache._cache_file._load_index``, which returns
+    an empty index when the file is missing or was written for other sources or another
+    numba version); nothing is compiled.
+    """
+    out = []
+    for name, disp in _entry_points().items():
+        try:
+            cached = bool(disp._cache._cache_file._load_index())
+        except Exception:   # noqa: BLE001 -- a numba without this layout: say it compiles
+            cached = False
+        if not cached:
+            out.append(name)
+    return out
