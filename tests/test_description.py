@@ -245,7 +245,10 @@ def test_nonpositive_accel_with_pendulum(demo_copy):
 
 def test_invalid_toml(demo_copy):
     demo_copy.write_text(demo_copy.read_text() + "\nthis is = = not toml\n")
-    with pytest.raises(InputError, match="not valid TOML"):
+    # issue 30: the position of the error, the appended line at the key's second word
+    line = demo_copy.read_text().count("\n")
+    with pytest.raises(InputError, match=rf", line {line}, column 6: TOML syntax error: "
+                                         r"expected '=' after a key"):
         load_vehicle(demo_copy)
 
 

@@ -1,6 +1,7 @@
 """The package as installed: bundled files by name, the `vehicles` and `check` commands, the
 command line's behaviour on a closed pipe and `--version` (issue 16)."""
 
+import re
 import subprocess
 import sys
 import tomllib
@@ -117,8 +118,8 @@ def test_check_rejects_a_broken_file_in_one_line(demo_copy, capsys, edit, field,
     assert str(demo_copy) in err
     if field:
         assert f"field '{field}'" in err and value in err
-    else:   # a syntax error
-        assert "not valid TOML" in err
+    else:   # a syntax error: where it is (issue 30)
+        assert re.search(r", line \d+, column \d+: TOML syntax error", err), err
 
 
 def test_check_rejects_a_broken_trajectory(demo_copy, capsys):

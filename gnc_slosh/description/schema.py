@@ -23,7 +23,8 @@ from dataclasses import dataclass
 from ..conventions import STANDARD_GRAVITY
 
 __all__ = ["Key", "Section", "SCHEMA", "keys", "section", "FILTER_KINDS", "TRAJECTORY_UNITS",
-           "TRAJECTORY_REQUIRED", "DISPERSION_TARGETS", "format_reference"]
+           "TRAJECTORY_REQUIRED", "DISPERSION_TARGETS", "OUTPUT_UNITS", "OUTPUT_COLUMN",
+           "output_column", "format_reference"]
 
 REQUIRED = "required"
 
@@ -467,6 +468,72 @@ _FILES = {"vehicle": "Vehicle file (TOML)", "controller": "Controller file (TOML
           "requirements": "Tuning requirements file (TOML)"}
 
 
+#: The units a column of an output table (CSV) may carry, and what each is used for.  Every
+#: CSV the commands write names each column ``<quantity>[:<mode>[:<actuator>]] [<unit>]``
+#: (:data:`OUTPUT_COLUMN`); tests/test_outputs.py checks every writer against this table.
+OUTPUT_UNITS = {
+    "s": "time, delay margin",
+    "m": "station, length, altitude",
+    "kg": "mass",
+    "kg m^2": "moment of inertia",
+    "m/s": "speed",
+    "m/s^2": "acceleration",
+    "N": "force",
+    "N/rad": "force slope",
+    "Pa": "pressure",
+    "rad/s": "angular frequency",
+    "dB": "gain and gain margin, 20 log10 of the ratio",
+    "deg": "phase margin",
+    "-": "dimensionless (ratio, disk margin, scale factor, Mach number), count, flag "
+         "(0/1) or text",
+}
+
+#: Pattern of an output column name (a regular expression).
+OUTPUT_COLUMN = r"^[A-Za-z_][A-Za-z0-9_.*]*(:[A-Za-z0-9_.*\-]+)* \[(?P<unit>[^\]]+)\]$"
+
+
+def output_column(name: str) -> str:
+    """The unit of the output column ``name`` (``"gain_margin_upper [dB]"`` -> ``"dB"``).
+
+    Parameters
+    ----------
+    name : str
+        A column name of a CSV the commands write.
+
+    Returns
+    -------
+    str
+        Its unit, a key of :data:`OUTPUT_UNITS`.
+
+    Raises
+    ------
+    ValueError
+        A name not of the form ``<quantity> [<unit>]`` or with another unit.
+    """
+    import re
+    m = re.match(OUTPUT_COLUMN, name)
+    if m is None or m.group("unit") not in OUTPUT_UNITS:
+        raise ValueError(f"output column {name!r}: must be '<quantity>[:<mode>[:<actuator>]] "
+                         f"[<unit>]' with a unit of {', '.join(OUTPUT_UNITS)}")
+    return m.group("unit")
+
+
+def _outputs_reference() -> list[str]:
+    out = [".. _format-outputs:", "", "Output tables (CSV)", "-------------------", "",
+           "Every CSV the commands write (``danger_zone.csv``, ``margins.csv``, ``bands.csv``, "
+           "``samples.csv``, ``verification.csv``, ``properties --csv``) has one header row; "
+           "each column is named ``<quantity>[:<mode>[:<actuator>]] [<unit>]``, e.g. "
+           "``gain_margin_upper [dB]``, ``phase_margin [deg]``, ``delay_margin [s]``, "
+           "``omega_pole:LOX_1:tvc [rad/s]``.  Quantities are SI except gains and gain margins "
+           "(dB) and phase margins (deg), the units of the requirements; the JSON files keep "
+           "ratios and radians and say so.  The units in use:", "",
+           ".. list-table::", "   :header-rows: 1", "   :widths: 20 80", "",
+           "   * - unit", "     - used for"]
+    for unit, doc in OUTPUT_UNITS.items():
+        out += [f"   * - ``[{unit}]``", f"     - {_cell(doc)}"]
+    return out + [""]
+
+
 _NONE = "\u2014"   # an em dash: no unit ("-" would open a nested list in a list-table)
 
 
@@ -518,4 +585,5 @@ def format_reference() -> str:
                 out += [f"   * - ``{name}``", f"     - {kind}",
                         f"     - {unit if unit != '-' else _NONE}", f"     - {_cell(doc)}"]
             out.append("")
+    out += _outputs_reference()
     return "\n".join(out) + "\n"
