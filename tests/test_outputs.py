@@ -19,8 +19,8 @@ import pytest
 
 from gnc_slosh import cli, load_vehicle
 from gnc_slosh.description.controller import load_controller
-from gnc_slosh.description.schema import OUTPUT_UNITS, format_reference, output_column
-from gnc_slosh.errors import InputError, TomlSyntaxError
+from gnc_slosh.description.schema import format_reference
+from gnc_slosh.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[1]
 VEH = ROOT / "vehicles"
@@ -306,6 +306,7 @@ def _header(path):
 def test_samples_csv_carries_units(demo, tmp_path):
     """``samples.csv`` labelled every margin column ``[SI]``: a gain margin could be a ratio or
     dB.  Now dB, deg, s, -, with the values converted; parameters carry their target's unit."""
+    from gnc_slosh.description.schema import output_column
     from gnc_slosh.dispersions.engine import run_dispersions
     from gnc_slosh.dispersions.statistics import sample_minima
     from gnc_slosh.report.dispersions import write_report
@@ -335,6 +336,7 @@ def test_samples_csv_carries_units(demo, tmp_path):
 def test_every_csv_writer_follows_the_documented_convention(tmp_path):
     """danger_zone.csv, margins.csv, properties --csv and verification.csv: every column
     ``<quantity>[:<mode>[:<actuator>]] [<unit>]`` with a unit of the file reference."""
+    from gnc_slosh.description.schema import OUTPUT_UNITS, output_column
     from gnc_slosh.analysis import danger_zone
     from gnc_slosh.analysis.loop import controller_margins
     from gnc_slosh.properties import frozen_time_properties
@@ -386,6 +388,7 @@ BAD = 'name = "x"\nsource = "ok"\ndelay = = 0.1\n'   # line 3, column 9: the sec
 def test_toml_syntax_errors_give_line_and_column(kind, tmp_path):
     """A malformed vehicle file reported ``field '<toml>' = None``; every TOML reader now gives
     the file, line and column and quotes the line."""
+    from gnc_slosh.errors import TomlSyntaxError
     from gnc_slosh.description.requirements import load_requirements
     from gnc_slosh.dispersions import load_dispersions
     readers = {"vehicle": load_vehicle, "controller": load_controller,
