@@ -107,8 +107,23 @@ class TomlSyntaxError(InputError):
 
     @classmethod
     def from_decode_error(cls, source: str, exc: ValueError, text: str = "") -> "TomlSyntaxError":
-        """From a ``tomllib.TOMLDecodeError`` (its position read from the attributes of
-        Python >= 3.14, else from the message's ``(at line L, column C)``)."""
+        """From a ``tomllib.TOMLDecodeError``.
+
+        Parameters
+        ----------
+        source : str
+            The file.
+        exc : tomllib.TOMLDecodeError
+            The parser's error: its position is read from its ``lineno`` / ``colno``
+            attributes (Python >= 3.14), else from its message's ``(at line L, column C)``.
+        text : str, optional
+            The file's text (the offending line is quoted).
+
+        Returns
+        -------
+        TomlSyntaxError
+            The error to raise.
+        """
         import re
         msg = str(exc)
         line, col = getattr(exc, "lineno", None), getattr(exc, "colno", None)

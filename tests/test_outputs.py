@@ -258,13 +258,14 @@ def test_worst_case_search_reports_its_progress(demo):
 
 def test_compile_notice(capsys, monkeypatch):
     import gnc_slosh._core._jitcache as jc
-    from gnc_slosh.report.dispersions import compile_notice
-    monkeypatch.setattr(jc, "uncached_kernels", lambda: ["loop scan"])
-    assert compile_notice(2)
+    from gnc_slosh.report._progress import compile_notice
+    monkeypatch.setattr(jc, "uncached_kernels", lambda job: ["loop scan"])
+    assert compile_notice("dispersions", workers=2)
     err = capsys.readouterr().err
     assert "compiles the margin kernels (loop scan" in err and "each of the 2 worker" in err
-    monkeypatch.setattr(jc, "uncached_kernels", lambda: [])
-    assert not compile_notice(2) and capsys.readouterr().err == ""
+    assert compile_notice("danger-zone") and "this process" in capsys.readouterr().err
+    monkeypatch.setattr(jc, "uncached_kernels", lambda job: [])
+    assert not compile_notice("dispersions", workers=2) and capsys.readouterr().err == ""
 
 
 def test_cold_cache_is_detected(tmp_path):
@@ -272,9 +273,10 @@ def test_cold_cache_is_detected(tmp_path):
     process, nothing compiled)."""
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path), PYTHONPATH=str(ROOT))
     out = subprocess.run([sys.executable, "-c", "from gnc_slosh._core._jitcache import "
-                          "uncached_kernels as u; print(u())"], env=env, capture_output=True,
-                         text=True, check=True).stdout
-    assert eval(out) == ["loop scan", "pole/zero residues", "pole/zero zeros"]
+                          "uncached_kernels as u; print(u('dispersions'), u('danger-zone'))"],
+                         env=env, capture_output=True, text=True, check=True).stdout
+    assert out.split("] [") == ["['loop scan', 'pole/zero residues', 'pole/zero zeros'",
+                                "'pole/zero continuation']\n"]
 
 
 @pytest.mark.slow

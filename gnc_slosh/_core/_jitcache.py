@@ -11,15 +11,27 @@ from __future__ import annotations
 __all__ = ["uncached_kernels"]
 
 
-def _entry_points():
-    """The kernels a dispersion run (stacks of more than ``NUMPY_LOOPS`` loops) compiles."""
-    from . import _loopscan, _polezero
-    return {"loop scan": _loopscan._scan, "pole/zero residues": _polezero._residues,
-            "pole/zero zeros": _polezero._zero_problem}
+def _entry_points(job: str) -> dict:
+    """The kernels a job compiles: ``"dispersions"`` (stacks of more than ``NUMPY_LOOPS``
+    loops: the compiled scan, the stacked pole/zero kernels), ``"danger-zone"`` (the
+    continuation of the coupled slosh poles and zeros)."""
+    from . import _loopscan, _newton, _polezero
+    jobs = {"dispersions": {"loop scan": _loopscan._scan,
+                            "pole/zero residues": _polezero._residues,
+                            "pole/zero zeros": _polezero._zero_problem},
+            "danger-zone": {"pole/zero continuation": _newton._follow}}
+    if job not in jobs:
+        raise ValueError(f"uncached_kernels: job = {job!r}: must be one of {', '.join(jobs)}")
+    return jobs[job]
 
 
-def uncached_kernels() -> list[str]:
-    """The entry-point kernels with no cached machine code for the current sources.
+def uncached_kernels(job: str = "dispersions") -> list[str]:
+    """The entry-point kernels of ``job`` with no cached machine code for the current sources.
+
+    Parameters
+    ----------
+    job : {"dispersions", "danger-zone"}
+        The command whose kernels are looked up.
 
     Returns
     -------
@@ -35,7 +47,7 @@ def uncached_kernels() -> list[str]:
     numba version); nothing is compiled.
     """
     out = []
-    for name, disp in _entry_points().items():
+    for name, disp in _entry_points(job).items():
         try:
             cached = bool(disp._cache._cache_file._load_index())
         except Exception:   # noqa: BLE001 -- a numba without this layout: say it compiles

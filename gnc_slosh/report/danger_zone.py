@@ -21,7 +21,7 @@ from ..description import load_vehicle
 from ..description.bundled import resolve
 from ..errors import InputError
 from ._atomic import ReportFiles
-from ._progress import Progress
+from ._progress import Progress, compile_notice
 from ._output import output_option
 
 if TYPE_CHECKING:
@@ -220,6 +220,8 @@ def write_report(result: DangerZoneResult, vehicle: Vehicle, out_dir: str | os.P
 
 
 def _run(args) -> int:
+    if not args.quiet:
+        compile_notice("danger-zone")
     progress = Progress(4, quiet=args.quiet)
     progress.step("loading the vehicle")
     vehicle = load_vehicle(resolve(args.vehicle, "vehicle"),

@@ -37,6 +37,7 @@ from ..description.bundled import resolve
 from ..description.controller import load_controller
 from ..errors import InputError
 from ._output import check_output_folder, output_option
+from ._progress import compile_notice
 
 if TYPE_CHECKING:
     import argparse
@@ -352,7 +353,7 @@ def _run(args) -> int:
             raise InputError("gnc-slosh dispersions", f"--{key.replace('_', '-')}", v,
                              "must be a positive integer" if key != "workers" else "must be >= 0")
     if not args.quiet and args.scheduler is None:
-        compile_notice(args.workers)
+        compile_notice("dispersions", workers=args.workers)
     result = run_dispersions(vehicle, ctrl, spec, samples=args.samples, seed=args.seed,
                              method=args.method, chunk_size=args.chunk_size, out_dir=args.out,
                              scheduler=args.scheduler, n_workers=args.workers,
@@ -371,36 +372,6 @@ def _run(args) -> int:
           f"at confidence {spec.confidence:g} ({ver['any'].failures} failing samples); wrote "
           f"{', '.join(str(p) for p in paths)}")
     return 0 if ok else 1
-
-
-def compile_notice(workers: int, *, stream=None) -> bool:
-    """Say on standard error that this run compiles the margin kernels (none cached).
-
-    Parameters
-    ----------
-    workers : int
-        Local worker processes (each compiles; 0: this process).
-    stream : file, optional
-        Default ``sys.stderr``.
-
-    Returns
-    -------
-    bool
-        Whether the notice was written (:func:`gnc_slosh._core._jitcache.uncached_kernels`
-        found a kernel without cached code).
-    """
-    import sys
-
-    from .._core._jitcache import uncached_kernels
-    missing = uncached_kernels()
-    if not missing:
-        return False
-    who = "this process" if workers == 0 else f"each of the {workers} worker processes"
-    print(f"gnc-slosh: first run after an install or upgrade: {who} compiles the margin "
-          f"kernels ({', '.join(missing)}; about 30 s of CPU) before the first sample is "
-          "finished; numba caches them for the next runs", file=stream or sys.stderr,
-          flush=True)
-    return True
 
 
 class _search_bar:
