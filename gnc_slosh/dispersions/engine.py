@@ -18,11 +18,11 @@ scattered once to every worker; each task receives a block of rows of the design
 calling process writes each chunk of ``chunk_size`` samples to
 ``out_dir/chunks/chunk_<first>_<last>.npz`` once its blocks are in (atomic rename).  A rerun with the
 same inputs skips the chunks already on disk (``run.json`` records the inputs; a different
-run in the same folder is an error).  Memory per worker is bounded by the chunk size: about
-20 kB per sample and time for the demonstrator's 12-state loops (measured: +33 MB peak for a
-chunk of 16 samples x 111 times) on top of the worker's ~250 MB of Python, numpy, scipy and
-numba; per chunk ~2 kB of design rows go in and ~115 kB of results come back (16 x 111);
-the context is ~60 kB (cloudpickle), sent once per worker.
+run in the same folder is an error).  Memory per worker is bounded by the task size (at most
+the chunk size): about 20 kB per sample and time for the demonstrator's 12-state loops
+(measured: +33 MB peak for 16 samples x 111 times) on top of the worker's ~250 MB of Python,
+numpy, scipy and numba; per 16 samples ~2 kB of design rows go in and ~115 kB of results
+come back (16 x 111); the context is ~60 kB (cloudpickle), sent once per worker.
 """
 
 from __future__ import annotations

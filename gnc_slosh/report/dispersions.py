@@ -11,8 +11,9 @@
   (the loci of the dispersed loops at the three worst times, the worst sample in red);
 - ``bands.csv`` (per time: minimum and percentiles of every margin, unstable fractions),
   ``samples.csv`` and ``samples.npz`` (per sample: parameters and worst margins; the npz
-  also holds the full samples x times arrays), ``dispersions.json`` (verdicts, worst case,
-  sensitivities, with units);
+  also holds the full samples x times arrays, SI), ``dispersions.json`` (verdicts, worst case,
+  sensitivities, with units); every CSV column named with its unit (gain margins in dB,
+  phase margins in deg: :data:`gnc_slosh.description.schema.OUTPUT_UNITS`);
 - ``chunks/`` and ``run.json``: the per-chunk results (a rerun resumes).
 
 Exit status 0 when every requirement is met at the file's probability and confidence, 1 when
