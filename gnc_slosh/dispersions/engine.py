@@ -115,10 +115,14 @@ def _block_task(ctx: Context, values, lo: int, b0: int):
 
 
 #: A task holds at least this many loops (samples x times), so that it stays on the compiled
-#: scan of the margin engine (stacks of more than ``NUMPY_LOOPS`` loops, bit-for-bit the results
-#: of a whole chunk) at a cost near that of a whole chunk.  Measured on the demonstrator
-#: (111 times, one thread, warm): 36 ms per sample in tasks of 16 samples, 41-42 ms in tasks of
-#: 4 (444 loops), 50 ms in tasks of 3, 114 ms in tasks of one sample (numpy scan).
+#: scan of the margin engine (stacks of more than ``NUMPY_LOOPS`` loops) at a cost near that of
+#: a whole chunk.  Measured on the demonstrator (111 times, one thread, warm, PD controller):
+#: 36 ms per sample in tasks of 16 samples, 41-42 ms in tasks of 4 (444 loops), 50 ms in tasks
+#: of 3, 114 ms in tasks of one sample (111 loops: the numpy scan);
+#: ``benchmarks/bench_dispersion_progress.py`` compares whole runs.  The margins of a sample
+#: may differ with the task it is in by rounding (3.7e-12 in the disk margin, demonstrator and
+#: H-infinity controller, tasks of 5 vs 16): the engine's numpy and compiled scans, serial
+#: and parallel, agree to 1e-11 (tests/test_margins.py), not bit for bit.
 TASK_LOOPS = 2 * NUMPY_LOOPS
 
 

@@ -7,7 +7,10 @@ controller (servo and delay per sample), the margin engine and the stacked pole/
 (:func:`gnc_slosh.analysis.danger_zone.frozen_time_analysis`).  The result of a sample does not
 depend on the other samples of its chunk (every loop has its own frequency grid and
 eigenproblem), which makes runs with different chunk sizes or worker counts equal bit for bit
-(tested).
+(tested) as long as the stacks are scanned by the same implementation: the margin engine scans
+stacks of at most ``NUMPY_LOOPS`` loops in numpy, larger ones compiled, and the two agree to
+1e-11, not bit for bit (issue 30 measured 3.7e-12 in the disk margin between tasks of 5 and
+16 samples of the demonstrator).
 """
 
 from __future__ import annotations
