@@ -119,7 +119,10 @@ def _block_task(ctx: Context, values, lo: int, b0: int):
 #: a whole chunk.  Measured on the demonstrator (111 times, one thread, warm, PD controller):
 #: 36 ms per sample in tasks of 16 samples, 41-42 ms in tasks of 4 (444 loops), 50 ms in tasks
 #: of 3, 114 ms in tasks of one sample (111 loops: the numpy scan);
-#: ``benchmarks/bench_dispersion_progress.py`` compares whole runs.  The margins of a sample
+#: whole runs (``benchmarks/bench_dispersion_progress.py``, H-infinity controller, 2-core
+#: machine under load): tasks of 5 samples 1.21x the time of tasks of 16 in this process (48
+#: samples, median of 5) and 1.08x on 2 Dask workers (32 samples); tasks of one sample 3.07x
+#: and 1.51x.  The margins of a sample
 #: may differ with the task it is in by rounding (3.7e-12 in the disk margin, demonstrator and
 #: H-infinity controller, tasks of 5 vs 16): the engine's numpy and compiled scans, serial
 #: and parallel, agree to 1e-11 (tests/test_margins.py), not bit for bit.
