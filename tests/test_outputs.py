@@ -240,6 +240,23 @@ def test_progress_counts_samples_as_they_finish(demo, monkeypatch, tmp_path):
     assert got == ref and (bars[-1].initial, bars[-1].ticks) == (3, [1, 1])
 
 
+@pytest.mark.slow
+def test_progress_on_dask_counts_finished_tasks(demo, monkeypatch):
+    """The same on an embedded Dask cluster (as_completed): a tick per finished task of one
+    sample, the result equal to the in-process run (~20 s: the cluster's start)."""
+    import gnc_slosh.dispersions.engine as eng
+    v, c, spec = demo
+    t = [10.0, 40.0]
+    ref = eng.run_dispersions(v, c, spec, samples=4, times=t, n_workers=0, chunk_size=4)
+    bars = []
+    monkeypatch.setattr(eng, "_bar", lambda total, initial, enabled:
+                        bars.append(_Bar(total, initial)) or bars[-1])
+    monkeypatch.setattr(eng, "TASK_LOOPS", 1)
+    got = eng.run_dispersions(v, c, spec, samples=4, times=t, n_workers=2, chunk_size=4,
+                              progress=True)
+    assert got == ref and (bars[0].total, bars[0].ticks, bars[0].closed) == (4, [1] * 4, True)
+
+
 def test_worst_case_search_reports_its_progress(demo):
     from gnc_slosh.dispersions.engine import run_dispersions
     from gnc_slosh.dispersions.evaluate import make_context
@@ -266,6 +283,19 @@ def test_compile_notice(capsys, monkeypatch):
     assert compile_notice("danger-zone") and "this process" in capsys.readouterr().err
     monkeypatch.setattr(jc, "uncached_kernels", lambda job: [])
     assert not compile_notice("dispersions", workers=2) and capsys.readouterr().err == ""
+
+
+def test_dispersions_command_progress_on_stderr_off_with_quiet(tmp_path, capsys, monkeypatch):
+    import gnc_slosh._core._jitcache as jc
+    monkeypatch.setattr(jc, "uncached_kernels", lambda job: ["loop scan"])   # a first run
+    argv = ["dispersions", "demonstrator", "--controller", "demonstrator_controller",
+            "--dispersions", "demonstrator_dispersions", "--samples", "2", "--workers", "0",
+            "--no-worst-case"]
+    code, out, err = run_cli(argv + ["--out", tmp_path / "a"], capsys)
+    assert code in (0, 1) and "compiles the margin kernels" in err and "2/2" in err
+    assert "sample" in err and "compiles" not in out
+    code, out, err = run_cli(argv + ["--out", tmp_path / "b", "--quiet"], capsys)
+    assert code in (0, 1) and err == ""
 
 
 def test_cold_cache_is_detected(tmp_path):

@@ -362,7 +362,7 @@ def _run(args) -> int:
     worst = {}
     if not args.no_worst_case and result.valid.any():
         ctx = make_context(vehicle, ctrl, spec)
-        with _search_bar(not args.quiet) as tick:
+        with _SearchBar(not args.quiet) as tick:
             worst["disk_margin"] = worst_case(ctx, result, margin="disk_margin", n_starts=2,
                                               max_evaluations=60, progress=tick)
     paths = write_report(result, spec, vehicle, ctrl, args.out, worst=worst)
@@ -375,9 +375,9 @@ def _run(args) -> int:
     return 0 if ok else 1
 
 
-class _search_bar:
+class _SearchBar:
     """A progress bar (tqdm, standard error) over the evaluations of the worst-case search;
-    ``with _search_bar(enabled) as tick`` gives the ``progress`` callback of
+    ``with _SearchBar(enabled) as tick`` gives the ``progress`` callback of
     :func:`gnc_slosh.dispersions.worst_case.worst_case` (None when disabled)."""
 
     def __init__(self, enabled: bool):
