@@ -36,6 +36,7 @@ from __future__ import annotations
 import math
 import numbers
 import os
+import tempfile
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -46,7 +47,8 @@ from .errors import InputError
 __all__ = ["MAX_MODES_PER_TANK", "MAX_STATES", "MAX_POINTS", "MAX_ROOTS", "MAX_RITZ",
            "MAX_FILE_BYTES", "Bound", "BOUNDS",
            "is_real", "check_real", "check_array", "check_count", "check_size", "check_bound",
-           "check_choice", "read_text_file", "check_nonnegative", "check_positive"]
+           "check_choice", "read_text_file", "check_nonnegative", "check_positive",
+           "check_output"]
 
 #: Slosh modes per tank (see the module docstring).
 MAX_MODES_PER_TANK = 20
@@ -300,3 +302,67 @@ def read_text_file(path, what: str = "file") -> str:
                          f"{data[exc.start:exc.start + 1]!r}); save the {what} as UTF-8") \
             from None
     return text
+
+
+def _nearest_existing(path: Path) -> Path:
+    p = path
+    while not os.path.lexists(p) and p != p.parent:
+        p = p.parent
+    return p
+
+
+def _probe(folder: Path, path: Path, option: str, source: str) -> None:
+    """Create and remove a file in ``folder`` (permissions, read-only file systems)."""
+    try:
+        fd, name = tempfile.mkstemp(prefix=".gnc-slosh-probe-", dir=folder)
+    except OSError as exc:
+        raise InputError(source, option, str(path),
+                         f"cannot be written: {folder}: {exc.strerror or exc}") from None
+    os.close(fd)
+    os.unlink(name)
+
+
+def check_output(path: str | os.PathLike[str], *, kind: str = "folder",
+                 option: str = "out_dir", source: str = "output") -> Path:
+    """Check, before any work, that ``path`` can be written: as a folder (created later if
+    missing) or as a file (its folder created later if missing); nothing is created here.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The output folder or file.
+    kind : {"folder", "file"}
+        What ``path`` names.
+    option : str
+        The option or argument that named it (``"--out"``, ``"--csv"``), for the message.
+    source : str
+        The command or function, for the message.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        A folder that is a file, a file that is a folder, a parent that is a file, or a
+        folder (or, when it does not exist yet, its nearest existing parent) in which no file
+        can be created (permissions, a read-only file system).
+    """
+    p = Path(path)
+    if kind not in ("folder", "file"):
+        raise ValueError(f"check_output: kind = {kind!r}: must be 'folder' or 'file'")
+    if str(path) == "":
+        raise InputError(source, option, str(path), f"is empty: give a {kind} name")
+    if kind == "folder" and p.exists() and not p.is_dir():
+        raise InputError(source, option, str(p), "is a file, not a folder: give a folder "
+                         "(created if missing) or remove the file")
+    if kind == "file" and p.is_dir():
+        raise InputError(source, option, str(p), "is a folder, not a file: give a file name")
+    anc = _nearest_existing(p.absolute() if kind == "folder" else p.absolute().parent)
+    if not anc.is_dir():
+        raise InputError(source, option, str(p),
+                         f"cannot be created: {anc} is a file, not a folder")
+    _probe(anc, p, option, source)
+    return p

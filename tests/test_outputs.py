@@ -155,13 +155,16 @@ def test_report_writers_say_is_a_file(tmp_path):
     f.write_text("x")
     with pytest.raises(InputError, match="'out_dir' = .*: is a file, not a folder"):
         ReportFiles(f)
+    from gnc_slosh.dispersions.engine import run_dispersions
+    with pytest.raises(InputError, match="run_dispersions: field 'out_dir' = .*: is a file"):
+        run_dispersions(None, None, None, out_dir=f)   # before anything is read
     assert f.read_text() == "x"
 
 
 def test_the_check_creates_nothing(tmp_path):
-    from gnc_slosh.report._output import check_output_file, check_output_folder
-    check_output_folder(tmp_path / "a" / "b")
-    check_output_file(tmp_path / "c" / "t.csv")
+    from gnc_slosh._validate import check_output
+    check_output(tmp_path / "a" / "b")
+    check_output(tmp_path / "c" / "t.csv", kind="file")
     assert sorted(os.listdir(tmp_path)) == []
 
 

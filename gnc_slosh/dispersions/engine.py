@@ -40,6 +40,7 @@ from numpy.typing import ArrayLike
 from .. import __version__
 from .._compare import ArrayEq
 from .._core._loopscan import NUMPY_LOOPS
+from .._validate import check_output
 from ..errors import InputError
 from .evaluate import MARGINS, Context, evaluate_samples, make_context
 from .sampling import sample_values
@@ -233,6 +234,8 @@ def run_dispersions(vehicle: Vehicle, controller: Controller, spec: DispersionSp
     for key, v, lo in (("chunk_size", chunk_size, 1), ("n_workers", n_workers, 0)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
             raise InputError("run_dispersions", key, v, f"must be an integer >= {lo}")
+    if out_dir is not None:   # before any work (issue 30)
+        check_output(out_dir, option="out_dir", source="run_dispersions")
     ctx = make_context(vehicle, controller, spec, times)
     n = spec.samples if samples is None else samples
     seed = spec.seed if seed is None else seed

@@ -15,7 +15,7 @@ import os
 import secrets
 from pathlib import Path
 
-from ._output import check_output_folder
+from .._validate import check_output
 
 __all__ = ["ReportFiles"]
 
@@ -30,7 +30,7 @@ class ReportFiles:
     """
 
     def __init__(self, out_dir):
-        self.dir = check_output_folder(out_dir, option="out_dir", source="report output")
+        self.dir = check_output(out_dir, option="out_dir", source="report output")
         self.dir.mkdir(parents=True, exist_ok=True)
         self._token = secrets.token_hex(4)
         self._pending: list[tuple[Path, Path]] = []

@@ -37,7 +37,8 @@ from ..description import load_vehicle
 from ..description.bundled import resolve
 from ..description.controller import load_controller
 from ..errors import InputError
-from ._output import check_output_folder, output_option
+from .._validate import check_output
+from ._output import output_option
 from ._progress import compile_notice
 
 if TYPE_CHECKING:
@@ -97,7 +98,7 @@ def write_report(result: DispersionResult, spec: DispersionSpec, vehicle: Vehicl
                                           verdicts)
     from ..plotting.dispersions import close_figures, dispersion_figures
 
-    out = check_output_folder(out_dir, option="out_dir", source="dispersions report")
+    out = check_output(out_dir, option="out_dir", source="dispersions report")
     out.mkdir(parents=True, exist_ok=True)
     req = ctrl.requirements
     p, c = spec.probability, spec.confidence
