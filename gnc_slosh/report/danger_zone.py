@@ -21,7 +21,8 @@ from ..description import load_vehicle
 from ..description.bundled import resolve
 from ..errors import InputError
 from ._atomic import ReportFiles
-from ._progress import Progress
+from ._progress import Progress, compile_notice
+from ._output import output_option
 
 if TYPE_CHECKING:
     import argparse
@@ -219,6 +220,8 @@ def write_report(result: DangerZoneResult, vehicle: Vehicle, out_dir: str | os.P
 
 
 def _run(args) -> int:
+    if not args.quiet:
+        compile_notice("danger-zone")
     progress = Progress(4, quiet=args.quiet)
     progress.step("loading the vehicle")
     vehicle = load_vehicle(resolve(args.vehicle, "vehicle"),
@@ -259,6 +262,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
                    "(default: the vehicle's own)")
     p.add_argument("--modes", type=int, help="slosh modes per tank (default: the vehicle's)")
     p.add_argument("--bandwidth", type=float, help="control bandwidth to mark, rad/s")
-    p.add_argument("--out", default="danger_zone_report", help="output folder")
+    output_option(p, "--out", default="danger_zone_report",
+                  help="output folder (created; checked before any work)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
