@@ -470,7 +470,7 @@ def _locate(vehicle, actuators, t_lo, t_hi, coupled, a_idx, s_idx, lo_state, see
             fall = np.concatenate([fall, br[~ok]])
         if fall.size:
             fall = np.sort(fall)
-            sub = _take_props(props, (fall[:, None] * K + np.arange(1, K)).ravel())
+            sub = props.take((fall[:, None] * K + np.arange(1, K)).ravel())
             res = frozen_time_analysis(sub, [actuators[a] for a in used])  # bracketed only
             bad = (res.ind_coupled > 0) & res.defined
             shp = (fall.size, K - 1)
@@ -524,7 +524,7 @@ def _follow_brackets(props, br, K, pattern, allp, lab, cols, a_sub):
     (k, K, ns) and the bad states at the interior points (k, K - 1)."""
     modes = np.flatnonzero(pattern)
     rows = (br[:, None] * K + np.arange(K)).ravel()
-    stack = pitch_plane_models(_take_props(props, rows))
+    stack = pitch_plane_models(props.take(rows))
     (grp,) = stack.groups
     M, D, Kk, F = grp.second_order()
     Fc = F[..., cols]
@@ -649,7 +649,7 @@ def _take_ev(ev, idx):
     sub = {f.name: getattr(res, f.name)[idx] for f in fields(res)
            if isinstance(getattr(res, f.name), np.ndarray)
            and getattr(res, f.name).shape[:1] == (n,)}
-    return {"props": _take_props(ev["props"], idx), "analysis": replace(res, **sub)}
+    return {"props": ev["props"].take(idx), "analysis": replace(res, **sub)}
 
 
 def _final(refs, actuators, base, scan, ev, t_cross, located):
@@ -661,7 +661,7 @@ def _final(refs, actuators, base, scan, ev, t_cross, located):
     res = ev["analysis"]
     pick = np.searchsorted(scan, base)
     out = {k: getattr(res, k)[pick] for k in keys}
-    props = _take_props(ev["props"], pick)
+    props = ev["props"].take(pick)
     t_new = np.setdiff1d(t_cross, base)
     if t_new.size:
         i = np.clip(np.searchsorted(scan, t_new) - 1, 0, scan.size - 1)
@@ -682,7 +682,7 @@ def _final(refs, actuators, base, scan, ev, t_cross, located):
                     values[key][k] = values[key][k][:, idx]
         order = np.argsort(np.concatenate([base, t_new]), kind="stable")
         out = {k: np.concatenate([out[k], values[k]])[order] for k in keys}
-        props = _take_props(_concat_props(props, cur["props"]), order)
+        props = type(props).concat([props, cur["props"]]).take(order)
     return out, props
 
 
@@ -690,22 +690,6 @@ def _first_index(values, wanted):
     """Index of the first entry of ``values`` equal to each of ``wanted`` (all present)."""
     order = np.argsort(values, kind="stable")
     return order[np.searchsorted(values[order], wanted)]
-
-
-def _take_props(props, idx):
-    """``props`` at the times ``idx``."""
-    n = len(props)
-    return replace(props, **{f.name: getattr(props, f.name)[idx] for f in fields(props)
-                             if isinstance(getattr(props, f.name), np.ndarray)
-                             and getattr(props, f.name).shape[:1] == (n,)})
-
-
-def _concat_props(a, b):
-    """The times of ``a`` followed by those of ``b`` (same vehicle)."""
-    n = len(a)
-    return replace(a, **{f.name: np.concatenate([getattr(a, f.name), getattr(b, f.name)])
-                         for f in fields(a) if isinstance(getattr(a, f.name), np.ndarray)
-                         and getattr(a, f.name).shape[:1] == (n,)})
 
 
 def _state(ev, key):

@@ -24,7 +24,7 @@ from ..errors import InputError
 from ..models.loop_assembly import section_matrices
 from ..models.stack import pitch_plane_models
 from ..properties import FrozenTimeProperties, frozen_time_properties
-from .perturb import BoundSpec, bind, controller_values, flatten, perturbed_properties
+from .perturb import BoundSpec, bind, controller_values, perturbed_properties
 from .spec import DispersionSpec
 
 __all__ = ["Context", "make_context", "evaluate_samples", "sample_loops", "MARGINS"]
@@ -152,7 +152,7 @@ def evaluate_samples(ctx: Context, values: ArrayLike, *,
     ok = np.flatnonzero(reason == "")
     if ok.size == 0:
         return out
-    flat = flatten(_take(props, ok))
+    flat = props.take(ok).flatten()
     stack = pitch_plane_models(flat)
     res = {f: np.empty(ok.size * n_t) for f in MARGINS + ("disk_omega",)}
     res["closed_loop_stable"] = np.empty(ok.size * n_t, bool)
@@ -212,19 +212,11 @@ def sample_loops(ctx: Context, values: np.ndarray) -> list[tuple[np.ndarray, Mar
     ok = np.flatnonzero((reason == "") & (cv_["reason"] == ""))
     if ok.size == 0:
         return []
-    stack = pitch_plane_models(flatten(_take(props, ok)))
+    stack = pitch_plane_models(props.take(ok).flatten())
     rows = np.column_stack([np.repeat(ok, ctx.times.size), np.tile(np.arange(ctx.times.size),
                                                                   ok.size)])
     return [(rows[index], r) for index, r in _group_margins(ctx, stack, ok, cv_,
                                                             keep_response=True)]
-
-
-def _take(props, rows):
-    """Samples ``rows`` of properties of leading shape (S, n_t)."""
-    from dataclasses import fields, replace
-    kw = {f.name: getattr(props, f.name)[rows] for f in fields(props)
-          if isinstance(getattr(props, f.name), np.ndarray)}
-    return replace(props, **kw)
 
 
 def check_values(ctx: Context, values: ArrayLike) -> np.ndarray:

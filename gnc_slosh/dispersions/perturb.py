@@ -12,7 +12,7 @@ never dropped silently.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -21,9 +21,11 @@ from numpy.typing import ArrayLike
 from ..description import Controller, Vehicle
 from ..errors import InputError, closest_key
 from ..properties import FrozenTimeProperties
+from . import stages as _st
 from .spec import DispersionSpec
 
-__all__ = ["BoundSpec", "bind", "perturbed_properties", "controller_values", "flatten"]
+__all__ = ["BoundSpec", "bind", "perturbed_properties", "controller_values", "flatten",
+           "REASON_ORDER"]
 
 #: Property-level targets (the rest act on the loop: actuator, delay).
 _LOOP_TARGETS = ("actuator.omega", "actuator.damping_ratio", "controller.delay")
@@ -135,11 +137,6 @@ def bind(spec: DispersionSpec, vehicle: Vehicle, ctrl: Controller,
     return BoundSpec(spec=spec, columns=cols)
 
 
-def _tile(a, S):
-    a = np.asarray(a)
-    return np.broadcast_to(a, (S,) + a.shape).copy()
-
-
 def perturbed_properties(bound: BoundSpec, vehicle: Vehicle, props: FrozenTimeProperties,
                          values: ArrayLike) -> tuple[FrozenTimeProperties, np.ndarray]:
     r"""Properties of ``S`` dispersed vehicles at the times of ``props``.
@@ -158,18 +155,22 @@ def perturbed_properties(bound: BoundSpec, vehicle: Vehicle, props: FrozenTimePr
     Returns
     -------
     props : FrozenTimeProperties
-        Leading shape ``(S, n_t)``.
+        Batch shape ``(S, n_t)``.
     reason : ndarray of str, shape (S,)
-        ``""`` for a physical sample, else why not (negative mass or inertia, a slosh mass
-        above the liquid, a non-positive frequency or axial acceleration, ...).  Such samples
-        keep finite placeholder values (the nominal ones) so that the stack can be built.
+        ``""`` for a physical sample, else every reason why not, joined by ``"; "`` in the
+        order of :data:`REASON_ORDER` (negative mass or inertia, a slosh mass above the
+        liquid, a non-positive frequency or axial acceleration, ...).  Such samples keep
+        finite placeholder values (the nominal ones) so that the stack can be built.
 
     Notes
     -----
-    Rigid body: with the dry part :math:`(m_d, x_d, J_d)` changed to :math:`(m_d', x_d',
-    J_d')` and the liquid :math:`\Delta m_k = (1-\mu_k) m_k` moved from pendulum :math:`k` into
-    the fixed mass at its rest station :math:`x_{m,k}`, the zeroth, first and second moments
-    about the datum are updated,
+    The stages of :mod:`gnc_slosh.dispersions.stages`, in this order (each one function):
+    the pendula (:func:`~.stages.pendula`: a frequency scale :math:`s` at fixed
+    :math:`\Gamma` means :math:`L' = L/s^2`, :math:`\omega^2 = \Gamma/L`, the mass station
+    kept and the hinge at :math:`x_m + L'`; the liquid :math:`\Delta m_k = (1-\mu_k) m_k`
+    leaves pendulum :math:`k`), the liquid budget of each tank, the dry structure, the rigid
+    body (:func:`~.stages.rigid_body`, the mass composition kernel :mod:`gnc_slosh._core.mass`
+    shared with :func:`~gnc_slosh.properties.frozen_time_properties`):
 
     .. math::
 
@@ -178,153 +179,46 @@ def perturbed_properties(bound: BoundSpec, vehicle: Vehicle, props: FrozenTimePr
         S_2' = J_B + m_B x_B^2 + (J_d' + m_d' x_d'^2) - (J_d + m_d x_d^2)
                + \sum \Delta m_k x_{m,k}^2,
 
-    :math:`x_B' = S_1'/m_B'`, :math:`J_B' = S_2' - m_B' x_B'^2` (the construction of
-    :func:`~gnc_slosh.properties.frozen_time_properties`).  Axial acceleration
-    :math:`\Gamma' = (s_T T - D)/m_{tot}'` with the nominal drag.  Pendulum :math:`k`: a
-    frequency scale :math:`s` at fixed :math:`\Gamma` means :math:`L' = L/s^2`
-    (:math:`\omega^2 = \Gamma/L`), the mass station kept and the hinge at
-    :math:`x_m + L'`; then :math:`\omega' = s\,\omega\sqrt{\Gamma'/\Gamma}` (the linear
-    potential-flow lengths depend on the tank geometry only, Abramson NASA SP-106 Ch. 2).
-    The smooth-wall damping estimate of a tank without a ``damping_ratio`` follows
+    :math:`x_B' = S_1'/m_B'`, :math:`J_B' = S_2' - m_B' x_B'^2`; the axial acceleration
+    :math:`\Gamma' = (s_T T - D)/m_{tot}'` with the nominal drag; the slosh modes at
+    :math:`\Gamma'`, :math:`\omega' = s\,\omega\sqrt{\Gamma'/\Gamma}` (the linear
+    potential-flow lengths depend on the tank geometry only, Abramson NASA SP-106 Ch. 2),
+    the smooth-wall damping estimate of a tank without a ``damping_ratio``
     :math:`\zeta' = \zeta\,(\Gamma'/\Gamma)^{-1/4}`
     (:func:`~gnc_slosh.slosh.cylinder.smooth_wall_damping`: :math:`\zeta\propto
-    \Gamma^{-1/4}` at fixed geometry), unless ``tanks.<tank>.damping_ratio`` is dispersed.
-
-    The IMU senses the rotation :math:`\theta - \sum\sigma_{imu} q`, which does not depend
-    on its station on a rigid body; an ``imu.station`` offset :math:`\Delta` moves it along
-    the bending modes to first order, :math:`\phi_{imu} \to \phi_{imu} + \sigma_{imu}\Delta`
-    (with :math:`\sigma = d\phi/dx`); the change of the slope itself needs the mode's
-    curvature, which the vehicle file does not give (disperse ``bending.*.sigma_imu``).
+    \Gamma^{-1/4}` at fixed geometry) unless ``tanks.<tank>.damping_ratio`` is dispersed;
+    the aerodynamics; the bending modes (an ``imu.station`` offset :math:`\Delta` moves the
+    IMU along them to first order, :math:`\phi_{imu} \to \phi_{imu} + \sigma_{imu}\Delta`,
+    :math:`\sigma = d\phi/dx`; the change of the slope itself needs the mode's curvature,
+    which the vehicle file does not give: disperse ``bending.*.sigma_imu``); the finiteness
+    check.  Each stage reports its failure reasons; all of them are kept.
     """
     values = np.atleast_2d(np.asarray(values, float))
-    S, n_t = values.shape[0], len(props)
-    reason = np.full(S, "", dtype=object)
+    pend, f_pendula = _st.pendula(bound, values, props.slosh)
+    f_budget = _st.liquid_budget(props.slosh, pend.mass)
+    new_dry, f_dry = _st.dry_structure(bound, values, vehicle.structure)
+    rigid, f_rigid = _st.rigid_body(props, vehicle.structure, new_dry, pend)
+    cond, ratio, f_accel = _st.acceleration(bound, values, props, rigid.mass_total)
+    slosh, f_slosh = _st.slosh_modes(bound, values, vehicle, props.slosh, pend, ratio)
+    bending, f_bend = _st.bending_modes(bound, values, props.bending)
+    out = FrozenTimeProperties(
+        source=props.source, trajectory=cond, rigid=rigid,
+        aero=_st.aero_forces(bound, values, vehicle, props.aero, rigid.x_cg), slosh=slosh,
+        bending=bending, x_extent=props.x_extent)
+    flags = (f_pendula + f_budget + f_dry + f_rigid + f_accel + f_slosh + f_bend
+             + _st.non_finite(out))
+    return out, _st.reasons(flags, values.shape[0])
 
-    def flag(bad, text):
-        bad = np.asarray(bad, bool)
-        new = bad & (reason == "")
-        reason[new] = text
 
-    def col(pattern, default):
-        """(S,) value of an untargeted (single) pattern, or ``default``."""
-        got = bound.get(pattern)
-        return values[:, got[0][0]] if got else np.full(S, default)
-
-    P = {f.name: (_tile(getattr(props, f.name), S) if isinstance(getattr(props, f.name),
-                                                                   np.ndarray) else
-                  getattr(props, f.name)) for f in fields(FrozenTimeProperties)}
-    n_s = len(props.slosh_names)
-
-    # slosh pendula: frequency, mass, station, damping
-    f_scale = np.ones((S, n_s))
-    m_scale = np.ones((S, n_s))
-    offset = np.zeros((S, n_s))
-    for j, idx in bound.get("tanks.<tank>.slosh_frequency"):
-        f_scale[:, idx] = values[:, [j]]
-    for j, idx in bound.get("tanks.<tank>.slosh_mass"):
-        m_scale[:, idx] = values[:, [j]]
-    for j, idx in bound.get("tanks.<tank>.hinge_offset"):
-        offset[:, idx] = values[:, [j]]
-    for j, idx in bound.get("tanks.<tank>.damping_ratio"):
-        flag(values[:, j] < 0, "negative slosh damping ratio")
-        P["slosh_damping_ratio"][:, :, idx] = np.maximum(values[:, j], 0.0)[:, None, None]
-    flag(np.any(f_scale <= 0, axis=1), "non-positive slosh frequency scale")
-    flag(np.any(m_scale < 0, axis=1), "negative slosh mass scale")
-    f_scale = np.where(f_scale > 0, f_scale, 1.0)
-    m_scale = np.maximum(m_scale, 0.0)
-    m_nom = P["slosh_mass"]                                   # (S, n_t, n_s), 0 when frozen
-    x_m_nom = P["slosh_x_mass"].copy()
-    length = P["slosh_length"] / f_scale[:, None, :] ** 2
-    x_mass = x_m_nom + offset[:, None, :]
-    P["slosh_length"] = length
-    P["slosh_x_mass"] = x_mass
-    P["slosh_x_hinge"] = x_mass + length
-    m_new = m_nom * m_scale[:, None, :]
-    P["slosh_mass"] = m_new
-    dm = m_nom - m_new                                        # joins the fixed liquid
-    # the fixed liquid of each tank stays >= 0
-    owner = np.array(props.slosh_tank)
-    for jt, tank in enumerate(props.tank_names):
-        k = owner == tank
-        if np.any(k):
-            left = props.propellant_mass[None, :, jt] - m_new[:, :, k].sum(axis=2)
-            flag(np.any(left < -1e-9 * max(float(props.propellant_mass[:, jt].max()), 1.0),
-                        axis=1), f"slosh mass scale puts more liquid in the pendula of tank "
-                 f"'{tank}' than it holds")
-
-    # dry structure
-    dry = vehicle.structure
-    md, xd, Jd = dry.mass, dry.station_cg, dry.inertia
-    md2 = md * col("structure.mass", 1.0)
-    xd2 = xd + col("structure.station_cg", 0.0)
-    Jd2 = Jd * col("structure.inertia", 1.0)
-    flag(md2 <= 0, "non-positive dry mass")
-    flag(Jd2 <= 0, "non-positive dry inertia")
-    md2, Jd2 = np.where(md2 > 0, md2, md), np.where(Jd2 > 0, Jd2, Jd)
-    m0, x0, J0 = props.mass, props.x_cg, props.inertia
-    S0 = m0[None] + (md2 - md)[:, None] + dm.sum(axis=2)
-    S1 = (m0 * x0)[None] + (md2 * xd2 - md * xd)[:, None] + (dm * x_m_nom).sum(axis=2)
-    S2 = ((J0 + m0 * x0**2)[None] + (Jd2 + md2 * xd2**2 - (Jd + md * xd**2))[:, None]
-          + (dm * x_m_nom**2).sum(axis=2))
-    x_cg = S1 / S0
-    inertia = S2 - S0 * x_cg**2
-    flag(np.any(inertia <= 0, axis=1), "non-positive pitch inertia J_B")
-    P["mass"], P["x_cg"] = S0, x_cg
-    P["inertia"] = np.where(inertia > 0, inertia, J0[None])
-    m_tot = P["mass_total"] + (md2 - md)[:, None]
-    P["mass_total"] = m_tot
-    x_tot = (S0 * x_cg + (m_new * x_mass).sum(axis=2)) / m_tot
-    P["x_cg_total"] = x_tot
-    P["inertia_total"] = (P["inertia"] + S0 * (x_cg - x_tot) ** 2
-                          + (m_new * (x_mass - x_tot[..., None]) ** 2).sum(axis=2))
-
-    # thrust and axial acceleration; slosh frequencies follow sqrt(Gamma) and the scale
-    thrust = props.thrust[None] * col("engine.thrust", 1.0)[:, None]
-    accel = (thrust - props.drag[None]) / m_tot
-    live = np.any(props.slosh_active, axis=-1)[None] & np.ones((S, 1), bool)
-    flag(np.any((accel <= 0) & live, axis=1), "non-positive axial acceleration with active "
-         "slosh modes")
-    ratio = np.where((accel > 0) & (props.accel[None] > 0),
-                     accel / np.where(props.accel[None] > 0, props.accel[None], 1.0), 1.0)
-    P["thrust"], P["accel"] = thrust, np.where(accel > 0, accel, props.accel[None])
-    P["drag"] = _tile(props.drag, S)
-    P["slosh_omega"] = props.slosh_omega[None] * f_scale[:, None, :] * np.sqrt(ratio)[..., None]
-    # the smooth-wall damping estimate (tanks without a damping_ratio, not dispersed) follows
-    # zeta ~ Gamma^(-1/4) (Stephens et al. 1962, smooth_wall_damping)
-    own = {t.name: t.damping_ratio for t in vehicle.tanks}
-    estimated = np.array([own[name] is None for name in props.slosh_tank], bool)
-    for _, idx in bound.get("tanks.<tank>.damping_ratio"):
-        estimated[idx] = False
-    if estimated.any():
-        P["slosh_damping_ratio"][..., estimated] *= ratio[..., None] ** -0.25
-
-    # aerodynamics and fins
-    P["normal_force_slope"] = props.normal_force_slope[None] * col("aero.cn_alpha", 1.0)[:, None]
-    if vehicle.aero is not None:
-        P["x_cp"] = props.x_cp[None] + col("aero.cp_station", 0.0)[:, None]
-    else:                                   # no aero: x_cp is the CG (no force anyway)
-        P["x_cp"] = x_cg.copy()
-    P["fin_force_slope"] = props.fin_force_slope[None] * col("fins.cn_delta", 1.0)[:, None]
-
-    # bending
-    for key in ("omega", "phi_tvc", "sigma_tvc", "phi_imu", "sigma_imu"):
-        for j, idx in bound.get(f"bending.<mode>.{key}"):
-            P[f"bending_{key}"][:, :, idx] *= values[:, [j]][:, None, :]
-    for j, idx in bound.get("bending.<mode>.omega"):
-        flag(values[:, j] <= 0, "non-positive bending frequency scale")
-    P["bending_omega"] = np.where(P["bending_omega"] > 0, P["bending_omega"],
-                                  _tile(props.bending_omega, S))
-    dx_imu = col("imu.station", 0.0)
-    P["bending_phi_imu"] = P["bending_phi_imu"] + P["bending_sigma_imu"] * dx_imu[:, None, None]
-
-    P["t"] = _tile(props.t, S)
-    out = FrozenTimeProperties(**P)
-    bad = ~np.all([np.all(np.isfinite(np.asarray(getattr(out, f.name), float)), axis=tuple(
-        range(1, np.ndim(getattr(out, f.name)))))
-        for f in fields(out) if isinstance(getattr(out, f.name), np.ndarray)
-        and getattr(out, f.name).dtype.kind == "f"], axis=0)
-    flag(bad, "non-finite properties")
-    return out, reason.astype(str)
+#: The failure reasons of :func:`perturbed_properties`, in the order they are reported (the
+#: order of the stages; ``<tank>`` one reason per tank, in the tanks' order).
+REASON_ORDER = ("non-positive slosh frequency scale", "negative slosh mass scale",
+                "slosh mass scale puts more liquid in the pendula of tank '<tank>' than it holds",
+                "non-positive dry mass", "non-positive dry inertia",
+                "non-positive pitch inertia J_B",
+                "non-positive axial acceleration with active slosh modes",
+                "negative slosh damping ratio", "non-positive bending frequency scale",
+                "non-finite properties")
 
 
 def controller_values(bound: BoundSpec, ctrl: Controller,
@@ -381,6 +275,8 @@ def controller_values(bound: BoundSpec, ctrl: Controller,
 def flatten(props: FrozenTimeProperties) -> FrozenTimeProperties:
     """The same properties with the leading shape flattened to one axis (C order).
 
+    Deprecated: use :meth:`FrozenTimeProperties.flatten` (kept for one release).
+
     Parameters
     ----------
     props : FrozenTimeProperties
@@ -389,13 +285,6 @@ def flatten(props: FrozenTimeProperties) -> FrozenTimeProperties:
     Returns
     -------
     FrozenTimeProperties
-        The same values with every array's leading axes merged into one.
+        ``props.flatten()``.
     """
-    lead = np.shape(props.t)
-    n = int(np.prod(lead, dtype=int))
-    kw: dict[str, Any] = {}
-    for f in fields(FrozenTimeProperties):
-        v = getattr(props, f.name)
-        kw[f.name] = (np.ascontiguousarray(v).reshape((n,) + v.shape[len(lead):])
-                      if isinstance(v, np.ndarray) else v)
-    return FrozenTimeProperties(**kw)
+    return props.flatten()

@@ -45,13 +45,6 @@ _BEND = ("omega", "damping_ratio", "generalized_mass", "phi_tvc", "sigma_tvc", "
          "sigma_imu")
 
 
-def _flat(props, name):
-    """Field ``name`` of ``props`` with the leading shape flattened: (N,) or (N, k)."""
-    a = np.asarray(getattr(props, name))
-    lead = np.shape(props.t)
-    return a.reshape((int(np.prod(lead, dtype=int)),) + a.shape[len(lead):])
-
-
 def kernel_arguments(props: FrozenTimeProperties, rows: ArrayLike,
                      modes: ArrayLike) -> dict[str, np.ndarray]:
     """Arguments of the pitch-plane kernels for some points and slosh modes of ``props``.
@@ -74,9 +67,10 @@ def kernel_arguments(props: FrozenTimeProperties, rows: ArrayLike,
     """
     rows = np.asarray(rows, int)
     modes = np.asarray(modes, bool)
-    kw = {f: _flat(props, f)[rows] for f in _SCALARS}
-    kw.update({f"slosh_{f}": _flat(props, f"slosh_{f}")[rows][:, modes] for f in _SLOSH})
-    kw.update({f"bending_{f}": _flat(props, f"bending_{f}")[rows] for f in _BEND})
+    flat = props.flatten()
+    kw = {f: getattr(flat, f)[rows] for f in _SCALARS}
+    kw.update({f"slosh_{f}": getattr(flat.slosh, f)[rows][:, modes] for f in _SLOSH})
+    kw.update({f"bending_{f}": getattr(flat.bending, f)[rows] for f in _BEND})
     return kw
 
 
@@ -509,7 +503,7 @@ def pitch_plane_models(props: FrozenTimeProperties) -> PitchPlaneStack:
     if not isinstance(props, FrozenTimeProperties):
         raise InputError("pitch_plane_models", "props", type(props).__name__,
                          "must be a gnc_slosh.properties.FrozenTimeProperties")
-    active = _flat(props, "slosh_active")
+    active = props.slosh.active.reshape((-1, len(props.slosh.names)))
     n = active.shape[0]
     if n == 0:
         raise InputError("pitch_plane_models", "props", "0 points", "no flight points")

@@ -10,17 +10,19 @@ from __future__ import annotations
 
 import threading
 from collections import OrderedDict
-from dataclasses import dataclass, fields
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .._core import cylinder as _kc
+from .._core import mass as _km
 from .._validate import BOUNDS
 from ..errors import InputError, PhysicsError
-from ..point import BendingMode, FlightPoint, SloshMode
+from ..point import FlightPoint
 from ..slosh import cylinder_slosh, smooth_wall_damping
 from ..description.vehicle import PROPELLANT_VISCOSITY, Vehicle
+from .records import (AeroForces, BendingModes, FlightConditions, FrozenTimeProperties,
+                      RigidBody, SloshModes)
 
 __all__ = ["FrozenTimeProperties", "frozen_time_properties", "flight_point", "propellant_mass"]
 
@@ -28,152 +30,6 @@ __all__ = ["FrozenTimeProperties", "frozen_time_properties", "flight_point", "pr
 _FILM = BOUNDS["length"].tiny
 #: Axial accelerations below this (m/s^2) give no slosh pendulum (the analog's tiny value).
 _TINY_ACCEL = BOUNDS["analog_accel"].tiny
-
-
-@dataclass(frozen=True)
-class FrozenTimeProperties:
-    r"""Frozen-time properties of a vehicle at ``n_t`` times (SI; stations from the datum).
-
-    Arrays over times have shape ``(n_t,)``; per-tank arrays ``(n_t, n_tanks)``
-    in the order of ``tank_names``; per-mode arrays ``(n_t, n_slosh)`` in the
-    order of ``slosh_names`` (tanks in file order, modes 1..n); bending arrays
-    ``(n_t, n_bend)``.
-
-    Attributes
-    ----------
-    t : s.
-    mass_total : :math:`m_{tot}` = dry + all propellant, kg.
-    mass : :math:`m_B` = dry + fixed liquid masses (+ frozen modes), kg.
-    x_cg : station of the CG of :math:`m_B`, m.
-    x_cg_total : station of the CG of the whole vehicle (pendula at rest), m.
-    inertia : :math:`J_B`, pitch inertia of :math:`m_B` about its CG, kg m^2.
-    inertia_total : pitch inertia of the whole vehicle about its CG with the
-        pendula frozen at rest, kg m^2.
-    accel : :math:`\Gamma = (T-D)/m_{tot}` (or the trajectory's axial_accel), m/s^2.
-    velocity, thrust, drag, q_bar, mach, altitude : trajectory values (drag is
-        :math:`T - m_{tot}\Gamma` when the trajectory gives the acceleration).
-    normal_force_slope : :math:`N_\alpha = \bar q S C_{N\alpha}`, N/rad.
-    x_cp : centre-of-pressure station (``x_cg`` where there is no aero), m.
-    fin_force_slope : :math:`\bar q S C_{N\delta}`, N/rad (0 without fins).
-    x_fin, x_tvc : fin and gimbal stations, m (``x_fin`` 0 without fins).
-    propellant_mass, fill_height : per tank, kg and m.
-    slosh_mass, slosh_length, slosh_x_hinge, slosh_x_mass, slosh_omega,
-    slosh_damping_ratio : per mode, kg, m, m, m, rad/s, -.
-    slosh_active : per mode, bool; a mode whose tank is filled below
-        ``min_fill_ratio * radius`` is frozen into :math:`m_B` (its mass as a
-        point mass at its rest station, so mass, CG and inertia are continuous)
-        and ``slosh_mass`` is 0 there; its length and hinge are those at the
-        threshold fill (finite).
-    bending_* : per bending mode, the fields of :class:`~gnc_slosh.BendingMode`.
-    """
-
-    source: str
-    t: np.ndarray
-    mass_total: np.ndarray
-    mass: np.ndarray
-    x_cg: np.ndarray
-    x_cg_total: np.ndarray
-    inertia: np.ndarray
-    inertia_total: np.ndarray
-    accel: np.ndarray
-    velocity: np.ndarray
-    thrust: np.ndarray
-    drag: np.ndarray
-    q_bar: np.ndarray
-    mach: np.ndarray
-    altitude: np.ndarray
-    normal_force_slope: np.ndarray
-    x_cp: np.ndarray
-    fin_force_slope: np.ndarray
-    x_fin: np.ndarray
-    x_tvc: np.ndarray
-    tank_names: tuple[str, ...]
-    propellant_mass: np.ndarray
-    fill_height: np.ndarray
-    slosh_names: tuple[str, ...]
-    slosh_tank: tuple[str, ...]
-    slosh_mass: np.ndarray
-    slosh_length: np.ndarray
-    slosh_x_hinge: np.ndarray
-    slosh_x_mass: np.ndarray
-    slosh_omega: np.ndarray
-    slosh_damping_ratio: np.ndarray
-    slosh_active: np.ndarray
-    bending_names: tuple[str, ...]
-    bending_omega: np.ndarray
-    bending_damping_ratio: np.ndarray
-    bending_generalized_mass: np.ndarray
-    bending_phi_tvc: np.ndarray
-    bending_sigma_tvc: np.ndarray
-    bending_phi_imu: np.ndarray
-    bending_sigma_imu: np.ndarray
-    x_extent: tuple[float, float] | None = None
-
-    def __len__(self) -> int:
-        return self.t.size
-
-    def flight_point(self, i: int) -> FlightPoint:
-        """The :class:`~gnc_slosh.FlightPoint` at index ``i`` (active slosh modes only).
-
-        Parameters
-        ----------
-        i : int
-            Index into the time axis (:attr:`t`).
-
-        Returns
-        -------
-        FlightPoint
-            The frozen-time flight condition at ``t[i]``, SI units; slosh modes inactive at
-            that time (empty tank, no acceleration) are left out.
-        """
-        slosh = tuple(
-            SloshMode(mass=float(self.slosh_mass[i, k]), length=float(self.slosh_length[i, k]),
-                      x_hinge=float(self.slosh_x_hinge[i, k]),
-                      damping_ratio=float(self.slosh_damping_ratio[i, k]),
-                      name=self.slosh_names[k])
-            for k in range(len(self.slosh_names)) if self.slosh_active[i, k])
-        bending = tuple(
-            BendingMode(omega=float(self.bending_omega[i, k]),
-                        damping_ratio=float(self.bending_damping_ratio[i, k]),
-                        generalized_mass=float(self.bending_generalized_mass[i, k]),
-                        phi_tvc=float(self.bending_phi_tvc[i, k]),
-                        sigma_tvc=float(self.bending_sigma_tvc[i, k]),
-                        phi_imu=float(self.bending_phi_imu[i, k]),
-                        sigma_imu=float(self.bending_sigma_imu[i, k]), name=name)
-            for k, name in enumerate(self.bending_names))
-        return FlightPoint(
-            t=float(self.t[i]), mass=float(self.mass[i]), x_cg=float(self.x_cg[i]),
-            inertia=float(self.inertia[i]), accel=float(self.accel[i]),
-            velocity=float(self.velocity[i]), thrust=float(self.thrust[i]),
-            x_tvc=float(self.x_tvc[i]), normal_force_slope=float(self.normal_force_slope[i]),
-            x_cp=float(self.x_cp[i]), fin_force_slope=float(self.fin_force_slope[i]),
-            x_fin=float(self.x_fin[i]), slosh=slosh, bending=bending, x_extent=self.x_extent)
-
-    def as_columns(self) -> dict[str, np.ndarray]:
-        """The properties as a flat table of columns.
-
-        Returns
-        -------
-        dict of str to ndarray
-            ``{column name: (n_t,) array}``, with the SI unit in each name
-            (``"mass [kg]"``, ``"slosh_omega:<mode> [rad/s]"``, ...).
-        """
-        units = dict(t="s", mass_total="kg", mass="kg", x_cg="m", x_cg_total="m",
-                     inertia="kg m^2", inertia_total="kg m^2", accel="m/s^2", velocity="m/s",
-                     thrust="N", drag="N", q_bar="Pa", mach="-", altitude="m",
-                     normal_force_slope="N/rad", x_cp="m", fin_force_slope="N/rad")
-        cols = {f"{k} [{u}]": getattr(self, k) for k, u in units.items()}
-        for j, tank in enumerate(self.tank_names):
-            cols[f"propellant_mass:{tank} [kg]"] = self.propellant_mass[:, j]
-            cols[f"fill_height:{tank} [m]"] = self.fill_height[:, j]
-        per_mode = dict(slosh_mass="kg", slosh_omega="rad/s", slosh_length="m",
-                        slosh_x_hinge="m", slosh_x_mass="m", slosh_damping_ratio="-")
-        for k, name in enumerate(self.slosh_names):
-            for f, u in per_mode.items():
-                cols[f"{f}:{name} [{u}]"] = getattr(self, f)[:, k]
-        for k, name in enumerate(self.bending_names):
-            cols[f"bending_omega:{name} [rad/s]"] = self.bending_omega[:, k]
-        return cols
 
 
 def propellant_mass(vehicle: Vehicle, times: np.ndarray) -> np.ndarray:
@@ -386,16 +242,36 @@ def frozen_time_properties(vehicle: Vehicle,
         x_B = (m_d x_d + \sum m_0 x_0)/m_B, \quad
         J_B = J_d + m_d (x_d - x_B)^2 + \sum [I_0 + m_0 (x_0 - x_B)^2],
 
+    (the mass composition kernel :mod:`gnc_slosh._core.mass`),
     :math:`\Gamma = (T - D)/m_{tot}`, :math:`N_\alpha = \bar q S C_{N\alpha}(M)`.
     EUCASS 2023 Sec. 2.3 (Remark 1) uses the same split of the liquid into
     static and moving masses; its Eqs. 5–6 for the tank inertia are replaced
-    as explained in :func:`gnc_slosh.slosh.cylinder_slosh`.
+    as explained in :func:`gnc_slosh.slosh.cylinder_slosh`.  The stages: the trajectory
+    values (:func:`_flight_conditions`), the tanks' fixed liquid and pendula
+    (:func:`_tanks`), the rigid body (:func:`_rigid_body`), the aerodynamics
+    (:func:`_aero_forces`), the bending modes (:func:`_bending_modes`), the checks
+    (:func:`_checked`).
     """
     traj = vehicle.trajectory
     t = traj.t.copy() if times is None else traj.check_times(np.atleast_1d(times),
                                                               source=vehicle.source)
     t = np.asarray(t, dtype=float)
-    n_t = t.size
+    prop = propellant_mass(vehicle, t)
+    mass_total = vehicle.structure.mass + prop.sum(axis=1)
+    cond = _flight_conditions(vehicle, t, mass_total)
+    fixed, slosh = _tanks(vehicle, cond, prop)
+    rigid = _rigid_body(vehicle, fixed, slosh, mass_total)
+    out = FrozenTimeProperties(
+        source=vehicle.source, trajectory=cond, rigid=rigid,
+        aero=_aero_forces(vehicle, cond, rigid.x_cg), slosh=slosh,
+        bending=_bending_modes(vehicle, t), x_extent=vehicle.x_extent)
+    return _checked(out, vehicle)
+
+
+def _flight_conditions(vehicle: Vehicle, t: np.ndarray,
+                       mass_total: np.ndarray) -> FlightConditions:
+    """The trajectory values at ``t`` and the axial acceleration (or the drag) from them."""
+    traj = vehicle.trajectory
     lerp = lambda col: np.interp(t, traj.t, col)  # noqa: E731
     thrust = lerp(traj.thrust)
     q_bar, mach = lerp(traj.dynamic_pressure), lerp(traj.mach)
@@ -406,75 +282,95 @@ def frozen_time_properties(vehicle: Vehicle,
         raise PhysicsError(f"{traj.source}: airspeed = {velocity[i]:g} m/s at t = {t[i]:g} s "
                            f"with dynamic_pressure = {q_bar[i]:g} Pa: aerodynamic forces need a "
                            "positive airspeed (alpha = theta + z_dot/V)")
-    prop = propellant_mass(vehicle, t)
-    dry = vehicle.structure
-    mass_total = dry.mass + prop.sum(axis=1)
     if traj.axial_accel is not None:
         accel = lerp(traj.axial_accel)
         drag = thrust - mass_total * accel
     else:
         drag = lerp(traj.drag)
         accel = (thrust - drag) / mass_total
+    return FlightConditions(t=t, accel=accel, velocity=velocity, thrust=thrust, drag=drag,
+                            q_bar=q_bar, mach=mach, altitude=altitude)
 
-    # tanks: slosh analogs for every tank and time in one call per tank
-    m_sum = np.full(n_t, dry.mass)
-    s1 = dry.mass * dry.station_cg
-    s2 = np.full(n_t, dry.inertia + dry.mass * dry.station_cg**2)  # about the datum
-    fills, names, owners = [], [], []
-    cols: dict[str, list] = {k: [] for k in ("mass", "length", "x_hinge", "x_mass", "omega",
-                                             "zeta", "active")}
+
+def _tank_modes(vehicle: Vehicle, tank, h, prop_j, cond: FlightConditions):
+    """One tank: its slosh analogs (:func:`_cylinder_tank` or :func:`_axisymmetric_tank`) and
+    damping ratios ``(n_t, n_modes)``; PhysicsError for a pendulum without acceleration."""
+    accel, t = cond.accel, cond.t
+    # a film below the length bound's tiny (1e-6 m) never sloshes, whatever min_fill_ratio
+    active = (h >= vehicle.min_fill_ratio * tank.radius) & (h >= _FILM)
+    if tank.geometry is not None:   # no free surface in a brim-full closed tank
+        active &= h < tank.height * (1.0 - 1e-6)
+    if np.any(active & (accel < _TINY_ACCEL)):
+        i = int(np.argmax(active & (accel < _TINY_ACCEL)))
+        raise PhysicsError(
+            f"{vehicle.trajectory.source}: axial acceleration Gamma = {accel[i]:g} m/s^2 at "
+            f"t = {t[i]:g} s is not positive (or below {_TINY_ACCEL:g} m/s^2), but tank "
+            f"'{tank.name}' has slosh pendula there (a pendulum needs a restoring acceleration)")
+    g_eff = np.where(accel >= _TINY_ACCEL, accel, 1.0)      # only used where inactive
+    src = f"{vehicle.source}: tanks[{tank.name}]"
+    if tank.geometry is None:
+        tk = _cylinder_tank(tank, h, g_eff, prop_j, active, vehicle.min_fill_ratio, src)
+    else:
+        tk = _axisymmetric_tank(tank, h, g_eff, prop_j, active, src)
+    if tank.damping_ratio is not None:
+        zeta = np.full((h.size, tank.n_modes), tank.damping_ratio)
+    else:
+        nu = tank.kinematic_viscosity or PROPELLANT_VISCOSITY[tank.propellant]
+        h_geo = np.maximum(np.maximum(h, vehicle.min_fill_ratio * tank.radius), _FILM)
+        z1 = smooth_wall_damping(tank.radius, h_geo, g_eff, nu)
+        zeta = np.repeat(z1[:, None], tank.n_modes, axis=1)
+    return tk, zeta
+
+
+def _tanks(vehicle: Vehicle, cond: FlightConditions, prop: np.ndarray):
+    """Every tank's fixed liquid (the moments about the datum, :func:`_km.moments`) and the
+    slosh pendula of all tanks (:class:`SloshModes`, stations from the datum)."""
+    n_t = cond.t.size
+    fills, fixed, cols = [], [], []
     for j, tank in enumerate(vehicle.tanks):
         h = np.asarray(tank.fill_height(prop[:, j]), float)
         fills.append(h)
-        # a film below the length bound's tiny (1e-6 m) never sloshes, whatever min_fill_ratio
-        active = (h >= vehicle.min_fill_ratio * tank.radius) & (h >= _FILM)
-        if tank.geometry is not None:   # no free surface in a brim-full closed tank
-            active &= h < tank.height * (1.0 - 1e-6)
-        if np.any(active & (accel < _TINY_ACCEL)):
-            i = int(np.argmax(active & (accel < _TINY_ACCEL)))
-            raise PhysicsError(
-                f"{traj.source}: axial acceleration Gamma = {accel[i]:g} m/s^2 at t = {t[i]:g} s "
-                f"is not positive (or below {_TINY_ACCEL:g} m/s^2), but tank '{tank.name}' has "
-                "slosh pendula there (a pendulum needs a restoring acceleration)")
-        # only used where the modes are inactive
-        g_eff = np.where(accel >= _TINY_ACCEL, accel, 1.0)
-        src = f"{vehicle.source}: tanks[{tank.name}]"
-        if tank.geometry is None:
-            tk = _cylinder_tank(tank, h, g_eff, prop[:, j], active, vehicle.min_fill_ratio, src)
-        else:
-            tk = _axisymmetric_tank(tank, h, g_eff, prop[:, j], active, src)
+        tk, zeta = _tank_modes(vehicle, tank, h, prop[:, j], cond)
         x_b = tank.bottom_station
-        m_sum = m_sum + tk["fixed_mass"]
-        s1 = s1 + tk["fixed_mass"] * (x_b + tk["fixed_height"])
-        s2 = s2 + tk["fixed_inertia"] + tk["fixed_mass"] * (x_b + tk["fixed_height"]) ** 2
-        if tank.damping_ratio is not None:
-            zeta = np.full((n_t, tank.n_modes), tank.damping_ratio)
-        else:
-            nu = tank.kinematic_viscosity or PROPELLANT_VISCOSITY[tank.propellant]
-            h_geo = np.maximum(np.maximum(h, vehicle.min_fill_ratio * tank.radius), _FILM)
-            z1 = smooth_wall_damping(tank.radius, h_geo, g_eff, nu)
-            zeta = np.repeat(z1[:, None], tank.n_modes, axis=1)
+        fixed.append(_km.moments(tk["fixed_mass"], x_b + tk["fixed_height"], tk["fixed_inertia"]))
         act = tk["active"]
-        cols["mass"].append(np.where(act, tk["mass"], 0.0))
-        cols["length"].append(tk["length"])
-        cols["x_mass"].append(x_b + tk["mass_height"])
-        cols["x_hinge"].append(x_b + tk["mass_height"] + tk["length"])
-        cols["omega"].append(tk["omega"])
-        cols["zeta"].append(zeta)
-        cols["active"].append(act)
-        names += [f"{tank.name}_{k + 1}" for k in range(tank.n_modes)]
-        owners += [tank.name] * tank.n_modes
-    mass = m_sum
-    x_cg = s1 / mass
-    inertia = s2 - mass * x_cg**2
-    stack = lambda key: (np.concatenate(cols[key], axis=1) if cols[key]  # noqa: E731
-                         else np.zeros((n_t, 0), bool if key == "active" else float))
-    sl_mass, sl_xm = stack("mass"), stack("x_mass")
-    x_tot = (mass * x_cg + (sl_mass * sl_xm).sum(axis=1)) / mass_total
-    inertia_total = (inertia + mass * (x_cg - x_tot) ** 2
-                     + (sl_mass * (sl_xm - x_tot[:, None]) ** 2).sum(axis=1))
+        cols.append(dict(mass=np.where(act, tk["mass"], 0.0), length=tk["length"],
+                         x_hinge=x_b + tk["mass_height"] + tk["length"],
+                         x_mass=x_b + tk["mass_height"], omega=tk["omega"],
+                         damping_ratio=zeta, active=act))
 
-    aero, fins = vehicle.aero, vehicle.fins
+    def stack(key):
+        return (np.concatenate([c[key] for c in cols], axis=1) if cols
+                else np.zeros((n_t, 0), bool if key == "active" else float))
+
+    slosh = SloshModes(
+        tank_names=tuple(tk.name for tk in vehicle.tanks), propellant_mass=prop,
+        fill_height=np.stack(fills, axis=1) if fills else np.zeros((n_t, 0)),
+        names=tuple(f"{tk.name}_{k + 1}" for tk in vehicle.tanks for k in range(tk.n_modes)),
+        tank=tuple(tk.name for tk in vehicle.tanks for _ in range(tk.n_modes)),
+        **{k: stack(k) for k in ("mass", "length", "x_hinge", "x_mass", "omega",
+                                 "damping_ratio", "active")})
+    return fixed, slosh
+
+
+def _rigid_body(vehicle: Vehicle, fixed, slosh: SloshModes,
+                mass_total: np.ndarray) -> RigidBody:
+    """:math:`m_B` (dry structure and the tanks' fixed liquid) and the whole vehicle with its
+    pendula at rest, by the mass composition kernel."""
+    dry, n_t = vehicle.structure, mass_total.size
+    parts = [tuple(np.full(n_t, v) for v in _km.moments(dry.mass, dry.station_cg, dry.inertia))]
+    mass, x_cg, inertia = _km.composite(parts + fixed)
+    x_tot, inertia_total = _km.with_point_masses(mass, x_cg, inertia, slosh.mass, slosh.x_mass,
+                                                 mass_total)
+    return RigidBody(mass_total=mass_total, mass=mass, x_cg=x_cg, x_cg_total=x_tot,
+                     inertia=inertia, inertia_total=inertia_total,
+                     x_tvc=np.full(n_t, vehicle.engine.gimbal_station))
+
+
+def _aero_forces(vehicle: Vehicle, cond: FlightConditions, x_cg: np.ndarray) -> AeroForces:
+    """Normal-force and fin-force slopes from the tables at the Mach number of each point."""
+    aero, fins, n_t = vehicle.aero, vehicle.fins, cond.t.size
+    q_bar, mach = cond.q_bar, cond.mach
     if aero is not None:
         n_alpha = q_bar * aero.reference_area * np.interp(mach, aero.mach, aero.cn_alpha)
         x_cp = np.interp(mach, aero.mach, aero.cp_station)
@@ -486,44 +382,38 @@ def frozen_time_properties(vehicle: Vehicle,
         x_fin = np.full(n_t, fins.station)
     else:
         n_delta, x_fin = np.zeros(n_t), np.zeros(n_t)
+    return AeroForces(normal_force_slope=n_alpha, x_cp=x_cp, fin_force_slope=n_delta,
+                      x_fin=x_fin)
 
-    bend: dict[str, list] = {k: [] for k in ("omega", "damping_ratio", "generalized_mass",
-                                             "phi_tvc", "sigma_tvc", "phi_imu", "sigma_imu")}
-    bnames = []
+
+_BENDING_FIELDS = ("omega", "damping_ratio", "generalized_mass", "phi_tvc", "sigma_tvc",
+                   "phi_imu", "sigma_imu")
+
+
+def _bending_modes(vehicle: Vehicle, t: np.ndarray) -> BendingModes:
+    """The bending data interpolated at ``t`` (InputError when they do not cover it)."""
     for k, b in enumerate(vehicle.bending):
         outside = (t < b.time[0] - 1e-12) | (t > b.time[-1] + 1e-12)
         if np.any(outside) and b.time.size > 1:
             raise InputError(vehicle.source, f"bending[{b.name or k + 1}].time",
                              float(t[outside][0]), f"bending data cover [{b.time[0]:g}, "
                              f"{b.time[-1]:g}] s only")
-        for key in bend:
-            bend[key].append(np.interp(t, b.time, getattr(b, key)))
-        bnames.append(b.name or str(k + 1))
-    bstack = {k: (np.stack(v, axis=1) if v else np.zeros((n_t, 0))) for k, v in bend.items()}
+    modes = vehicle.bending
+    return BendingModes(
+        names=tuple(b.name or str(k + 1) for k, b in enumerate(modes)),
+        **{key: (np.stack([np.interp(t, b.time, getattr(b, key)) for b in modes], axis=1)
+                 if modes else np.zeros((t.size, 0))) for key in _BENDING_FIELDS})
 
-    out = FrozenTimeProperties(
-        source=vehicle.source, t=t, mass_total=mass_total, mass=mass, x_cg=x_cg,
-        x_cg_total=x_tot, inertia=inertia, inertia_total=inertia_total, accel=accel,
-        velocity=velocity, thrust=thrust, drag=drag, q_bar=q_bar, mach=mach, altitude=altitude,
-        normal_force_slope=n_alpha, x_cp=x_cp, fin_force_slope=n_delta, x_fin=x_fin,
-        x_tvc=np.full(n_t, vehicle.engine.gimbal_station),
-        tank_names=tuple(tk.name for tk in vehicle.tanks), propellant_mass=prop,
-        fill_height=np.stack(fills, axis=1) if fills else np.zeros((n_t, 0)),
-        slosh_names=tuple(names), slosh_tank=tuple(owners), slosh_mass=sl_mass,
-        slosh_length=stack("length"), slosh_x_hinge=stack("x_hinge"), slosh_x_mass=sl_xm,
-        slosh_omega=stack("omega"), slosh_damping_ratio=stack("zeta"),
-        slosh_active=stack("active"), bending_names=tuple(bnames),
-        bending_omega=bstack["omega"], bending_damping_ratio=bstack["damping_ratio"],
-        bending_generalized_mass=bstack["generalized_mass"], bending_phi_tvc=bstack["phi_tvc"],
-        bending_sigma_tvc=bstack["sigma_tvc"], bending_phi_imu=bstack["phi_imu"],
-        bending_sigma_imu=bstack["sigma_imu"], x_extent=vehicle.x_extent)
-    for f in fields(out):
-        v = getattr(out, f.name)
-        if isinstance(v, np.ndarray):
-            if v.dtype.kind == "f" and not np.all(np.isfinite(v)):
-                raise PhysicsError(f"{vehicle.source}: non-finite '{f.name}' in the frozen-time "
-                                   "properties (check the vehicle and trajectory data)")
-            v.setflags(write=False)
+
+def _checked(out: FrozenTimeProperties, vehicle: Vehicle) -> FrozenTimeProperties:
+    """``out`` with its arrays read-only; PhysicsError for a non-finite value or
+    :math:`J_B \\le 0`."""
+    for name, v in out.arrays().items():
+        if v.dtype.kind == "f" and not np.all(np.isfinite(v)):
+            raise PhysicsError(f"{vehicle.source}: non-finite '{name}' in the frozen-time "
+                               "properties (check the vehicle and trajectory data)")
+        v.setflags(write=False)
+    inertia, t = out.rigid.inertia, out.trajectory.t
     if np.any(inertia <= 0):
         i = int(np.argmax(inertia <= 0))
         raise PhysicsError(f"{vehicle.source}: pitch inertia J_B = {inertia[i]:g} kg m^2 at "
