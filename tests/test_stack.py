@@ -68,11 +68,7 @@ def test_select_restricts_signals_in_the_given_order():
 
 def _stack_props(a, b):
     """Two FrozenTimeProperties of equal times stacked along a new leading axis (samples)."""
-    kw = {}
-    for f in fields(FrozenTimeProperties):
-        x, y = getattr(a, f.name), getattr(b, f.name)
-        kw[f.name] = np.stack([x, y]) if isinstance(x, np.ndarray) else x
-    return FrozenTimeProperties(**kw)
+    return FrozenTimeProperties.concat([a.tile(1), b.tile(1)])
 
 
 def test_leading_shape_samples_by_times():

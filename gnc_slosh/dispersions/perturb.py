@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike
 from ..description import Controller, Vehicle
 from ..errors import InputError, closest_key
 from ..properties import FrozenTimeProperties
-from . import stages as _st
+from . import _stages as _st
 from .spec import DispersionSpec
 
 __all__ = ["BoundSpec", "bind", "perturbed_properties", "controller_values", "flatten",
@@ -164,12 +164,12 @@ def perturbed_properties(bound: BoundSpec, vehicle: Vehicle, props: FrozenTimePr
 
     Notes
     -----
-    The stages of :mod:`gnc_slosh.dispersions.stages`, in this order (each one function):
-    the pendula (:func:`~.stages.pendula`: a frequency scale :math:`s` at fixed
+    The stages of :mod:`gnc_slosh.dispersions._stages`, in this order (each one function):
+    the pendula (:func:`~._stages.pendula`: a frequency scale :math:`s` at fixed
     :math:`\Gamma` means :math:`L' = L/s^2`, :math:`\omega^2 = \Gamma/L`, the mass station
     kept and the hinge at :math:`x_m + L'`; the liquid :math:`\Delta m_k = (1-\mu_k) m_k`
     leaves pendulum :math:`k`), the liquid budget of each tank, the dry structure, the rigid
-    body (:func:`~.stages.rigid_body`, the mass composition kernel :mod:`gnc_slosh._core.mass`
+    body (:func:`~._stages.rigid_body`, the mass composition kernel :mod:`gnc_slosh._core.mass`
     shared with :func:`~gnc_slosh.properties.frozen_time_properties`):
 
     .. math::

@@ -19,11 +19,11 @@ batch arrays agree on the batch shape.
 from __future__ import annotations
 
 import dataclasses
-from functools import cache
 from types import MappingProxyType
-from typing import Any, Callable, Sequence, TypeVar
+from typing import Any, Callable, Sequence, TypeVar, cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._compare import ArrayEq, values_equal
 
@@ -39,9 +39,16 @@ RECORD = MappingProxyType({"record": True})
 R = TypeVar("R", bound="ArrayRecord")
 
 
-@cache
-def _layout(cls) -> tuple[tuple[tuple[str, int], ...], tuple[str, ...], tuple[str, ...]]:
-    """``(batch arrays as (name, trailing ndim), nested records, other fields)`` of ``cls``."""
+Layout = tuple[tuple[tuple[str, int], ...], tuple[str, ...], tuple[str, ...]]
+_LAYOUTS: dict[type, Layout] = {}
+
+
+def _layout(cls: type) -> Layout:
+    """``(batch arrays as (name, trailing ndim), nested records, other fields)`` of ``cls``
+    (read from the field metadata once per class)."""
+    got = _LAYOUTS.get(cls)
+    if got is not None:
+        return got
     arrays, records, static = [], [], []
     for f in dataclasses.fields(cls):
         if f.metadata.get("record"):
@@ -50,7 +57,8 @@ def _layout(cls) -> tuple[tuple[tuple[str, int], ...], tuple[str, ...], tuple[st
             arrays.append((f.name, int(f.metadata["event_ndim"])))
         else:
             static.append(f.name)
-    return tuple(arrays), tuple(records), tuple(static)
+    out = _LAYOUTS[cls] = (tuple(arrays), tuple(records), tuple(static))
+    return out
 
 
 class ArrayRecord(ArrayEq):
@@ -105,9 +113,9 @@ class ArrayRecord(ArrayEq):
         arrays, records, _ = _layout(type(self))
         new: dict[str, Any] = {n: fn(getattr(self, n)) for n, _ in arrays}
         new.update({n: getattr(self, n)._map(fn) for n in records})
-        return dataclasses.replace(self, **new)
+        return dataclasses.replace(cast(Any, self), **new)
 
-    def take(self: R, indices, *, axis: int = 0) -> R:
+    def take(self: R, indices: ArrayLike, *, axis: int = 0) -> R:
         """The points at integer ``indices`` along one batch axis.
 
         Parameters
@@ -162,9 +170,9 @@ class ArrayRecord(ArrayEq):
                                for n, _ in arrays}
         new.update({n: type(getattr(first, n)).concat([getattr(r, n) for r in records],
                                                       axis=ax) for n in nested})
-        return dataclasses.replace(first, **new)
+        return dataclasses.replace(cast(Any, first), **new)
 
-    def reshape(self: R, shape) -> R:
+    def reshape(self: R, shape: int | tuple[int, ...]) -> R:
         """The same points with the batch axes reshaped (C order; one entry may be -1).
 
         Parameters
@@ -193,7 +201,7 @@ class ArrayRecord(ArrayEq):
         """
         return self.reshape(-1)
 
-    def tile(self: R, reps) -> R:
+    def tile(self: R, reps: int | tuple[int, ...]) -> R:
         """``reps`` copies of the record along new leading batch axes.
 
         Parameters
@@ -218,7 +226,7 @@ class ArrayRecord(ArrayEq):
         return ax
 
 
-def _resolve(shape, n: int) -> tuple[int, ...]:
+def _resolve(shape: int | tuple[int, ...], n: int) -> tuple[int, ...]:
     """``shape`` (int or tuple, at most one -1) as a tuple of ``n`` points."""
     s = tuple(np.atleast_1d(np.asarray(shape, int)).tolist())
     if s.count(-1) > 1:
