@@ -1,12 +1,12 @@
 """Array records: frozen dataclasses of arrays that share leading batch axes.
 
-An :class:`ArrayRecord` states, field by field, which of its arrays carry the batch axes (the
-trajectory times, and samples x times for dispersed vehicles) and how many trailing axes
-follow them:
+An :class:`ArrayRecord` states which of its fields carry the batch axes (the trajectory times,
+and samples x times for dispersed vehicles) in the type of each field:
 
-- ``field(metadata=POINT)``: an array of shape ``batch_shape`` (one value per point);
-- ``field(metadata=PER_ITEM)``: ``batch_shape + (n_items,)`` (per tank, per mode);
-- ``field(metadata=RECORD)``: a nested :class:`ArrayRecord` of the same batch shape;
+- :data:`PerPoint` (an ``np.ndarray``): shape ``batch_shape``, one value per point;
+- :data:`PerItem` (an ``np.ndarray``): shape ``batch_shape + (n_items,)``, per tank or per
+  mode;
+- an :class:`ArrayRecord` subclass: a nested record of the same batch shape;
 - any other field (names, the source, the vehicle extent) is the same for every point and is
   carried along unchanged.
 
@@ -19,22 +19,28 @@ batch arrays agree on the batch shape.
 from __future__ import annotations
 
 import dataclasses
-from types import MappingProxyType
-from typing import Any, Callable, Sequence, TypeVar, cast
+from dataclasses import dataclass
+from typing import Annotated, Any, Callable, Sequence, TypeVar, cast, get_type_hints
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .._compare import ArrayEq, values_equal
 
-__all__ = ["ArrayRecord", "POINT", "PER_ITEM", "RECORD"]
+__all__ = ["ArrayRecord", "PerPoint", "PerItem"]
 
-#: Field metadata: one value per point, shape ``batch_shape``.
-POINT = MappingProxyType({"event_ndim": 0})
-#: Field metadata: shape ``batch_shape + (n_items,)`` (per tank, per mode).
-PER_ITEM = MappingProxyType({"event_ndim": 1})
-#: Field metadata: a nested :class:`ArrayRecord` with the same batch shape.
-RECORD = MappingProxyType({"record": True})
+
+@dataclass(frozen=True)
+class _Trailing:
+    """Annotation metadata: the axes of a batch array after the batch axes."""
+
+    ndim: int
+
+
+#: A batch array of shape ``batch_shape`` (one value per point).
+PerPoint = Annotated[np.ndarray, _Trailing(0)]
+#: A batch array of shape ``batch_shape + (n_items,)`` (per tank, per mode).
+PerItem = Annotated[np.ndarray, _Trailing(1)]
 
 R = TypeVar("R", bound="ArrayRecord")
 
@@ -45,16 +51,22 @@ _LAYOUTS: dict[type, Layout] = {}
 
 def _layout(cls: type) -> Layout:
     """``(batch arrays as (name, trailing ndim), nested records, other fields)`` of ``cls``
-    (read from the field metadata once per class)."""
+    (read from the field types once per class)."""
     got = _LAYOUTS.get(cls)
     if got is not None:
         return got
     arrays, records, static = [], [], []
+    hints = get_type_hints(cls, include_extras=True)
     for f in dataclasses.fields(cls):
-        if f.metadata.get("record"):
+        kind = hints[f.name]
+        trailing = [m.ndim for m in getattr(kind, "__metadata__", ()) if isinstance(m, _Trailing)]
+        if trailing:
+            arrays.append((f.name, trailing[0]))
+        elif isinstance(kind, type) and issubclass(kind, ArrayRecord):
             records.append(f.name)
-        elif "event_ndim" in f.metadata:
-            arrays.append((f.name, int(f.metadata["event_ndim"])))
+        elif kind is np.ndarray:
+            raise TypeError(f"{cls.__name__}.{f.name}: an array field of an ArrayRecord is "
+                            "PerPoint or PerItem")
         else:
             static.append(f.name)
     out = _LAYOUTS[cls] = (tuple(arrays), tuple(records), tuple(static))
@@ -64,9 +76,9 @@ def _layout(cls: type) -> Layout:
 class ArrayRecord(ArrayEq):
     """Base of the array records: batch shape and batch operations from the field metadata.
 
-    Subclasses are ``@dataclass(frozen=True, eq=False)`` and mark their batch fields with
-    :data:`POINT`, :data:`PER_ITEM` or :data:`RECORD` (module docstring).  Equality is
-    field-wise (:class:`gnc_slosh._compare.ArrayEq`).
+    Subclasses are ``@dataclass(frozen=True, eq=False)``; their :data:`PerPoint` and
+    :data:`PerItem` fields are the batch arrays, their :class:`ArrayRecord` fields nested
+    records (module docstring).  Equality is field-wise (:class:`gnc_slosh._compare.ArrayEq`).
     """
 
     __slots__ = ()

@@ -10,7 +10,8 @@ r"""The frozen-time properties as an array record of five sub-records.
 - :class:`SloshModes` (``slosh``): the tanks' propellant and fill, and the pendula;
 - :class:`BendingModes` (``bending``): the bending modes.
 
-Which arrays carry the batch axes is stated once, field by field (:mod:`.record`); the batch
+Which arrays carry the batch axes is stated in the type of each field (:mod:`.record`:
+``PerPoint``, ``PerItem``); the batch
 operations ``take``, ``concat``, ``reshape``/``flatten`` and ``tile`` come from
 :class:`~gnc_slosh.properties.record.ArrayRecord`.  The flat names of the earlier flat record
 (``props.mass``, ``props.slosh_omega``, ``props.bending_names``, ...) are kept as read-only
@@ -19,13 +20,13 @@ aliases of the sub-record fields for one release.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Generic, TypeVar, overload
 
 import numpy as np
 
 from ..point import BendingMode, FlightPoint, SloshMode
-from .record import PER_ITEM, POINT, RECORD, ArrayRecord
+from .record import ArrayRecord, PerItem, PerPoint
 
 __all__ = ["FlightConditions", "RigidBody", "AeroForces", "SloshModes", "BendingModes",
            "FrozenTimeProperties"]
@@ -45,14 +46,14 @@ class FlightConditions(ArrayRecord):
         :math:`T - m_{tot}\Gamma` when the trajectory gives the acceleration).
     """
 
-    t: np.ndarray = field(metadata=POINT)
-    accel: np.ndarray = field(metadata=POINT)
-    velocity: np.ndarray = field(metadata=POINT)
-    thrust: np.ndarray = field(metadata=POINT)
-    drag: np.ndarray = field(metadata=POINT)
-    q_bar: np.ndarray = field(metadata=POINT)
-    mach: np.ndarray = field(metadata=POINT)
-    altitude: np.ndarray = field(metadata=POINT)
+    t: PerPoint
+    accel: PerPoint
+    velocity: PerPoint
+    thrust: PerPoint
+    drag: PerPoint
+    q_bar: PerPoint
+    mach: PerPoint
+    altitude: PerPoint
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,13 +72,13 @@ class RigidBody(ArrayRecord):
     x_tvc : gimbal station, m.
     """
 
-    mass_total: np.ndarray = field(metadata=POINT)
-    mass: np.ndarray = field(metadata=POINT)
-    x_cg: np.ndarray = field(metadata=POINT)
-    x_cg_total: np.ndarray = field(metadata=POINT)
-    inertia: np.ndarray = field(metadata=POINT)
-    inertia_total: np.ndarray = field(metadata=POINT)
-    x_tvc: np.ndarray = field(metadata=POINT)
+    mass_total: PerPoint
+    mass: PerPoint
+    x_cg: PerPoint
+    x_cg_total: PerPoint
+    inertia: PerPoint
+    inertia_total: PerPoint
+    x_tvc: PerPoint
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,10 +93,10 @@ class AeroForces(ArrayRecord):
     x_fin : fin station, m (0 without fins).
     """
 
-    normal_force_slope: np.ndarray = field(metadata=POINT)
-    x_cp: np.ndarray = field(metadata=POINT)
-    fin_force_slope: np.ndarray = field(metadata=POINT)
-    x_fin: np.ndarray = field(metadata=POINT)
+    normal_force_slope: PerPoint
+    x_cp: PerPoint
+    fin_force_slope: PerPoint
+    x_fin: PerPoint
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,53 +105,59 @@ class SloshModes(ArrayRecord):
 
     Per-tank arrays have shape ``batch_shape + (n_tanks,)`` in the order of ``tank_names``;
     per-mode arrays ``batch_shape + (n_slosh,)`` in the order of ``names`` (tanks in file
-    order, modes 1..n).
-
-    Attributes
-    ----------
-    tank_names : tuple of str.
-    propellant_mass, fill_height : per tank, kg and m.
-    names : mode names ``<tank>_<k>``; tank : the tank of each mode.
-    mass, length, x_hinge, x_mass, omega, damping_ratio : per mode, kg, m, m, m, rad/s, -.
-    active : per mode, bool; a mode whose tank is filled below ``min_fill_ratio * radius`` is
-        frozen into :math:`m_B` (its mass as a point mass at its rest station, so mass, CG and
-        inertia are continuous) and ``mass`` is 0 there; its length and hinge are those at
-        the threshold fill (finite).
+    order, modes 1..n).  The fields are documented one by one.
     """
 
     tank_names: tuple[str, ...]
-    propellant_mass: np.ndarray = field(metadata=PER_ITEM)
-    fill_height: np.ndarray = field(metadata=PER_ITEM)
+    """The tanks, in file order."""
+    propellant_mass: PerItem
+    """Propellant in each tank, kg."""
+    fill_height: PerItem
+    """Liquid height in each tank, m."""
     names: tuple[str, ...]
+    """The modes, ``<tank>_<k>``."""
     tank: tuple[str, ...]
-    mass: np.ndarray = field(metadata=PER_ITEM)
-    length: np.ndarray = field(metadata=PER_ITEM)
-    x_hinge: np.ndarray = field(metadata=PER_ITEM)
-    x_mass: np.ndarray = field(metadata=PER_ITEM)
-    omega: np.ndarray = field(metadata=PER_ITEM)
-    damping_ratio: np.ndarray = field(metadata=PER_ITEM)
-    active: np.ndarray = field(metadata=PER_ITEM)
+    """The tank of each mode."""
+    mass: PerItem
+    """Pendulum mass, kg (0 where the mode is frozen)."""
+    length: PerItem
+    """Pendulum length, m."""
+    x_hinge: PerItem
+    """Hinge station, m."""
+    x_mass: PerItem
+    """Rest station of the pendulum mass, m."""
+    omega: PerItem
+    r"""Uncoupled pendulum frequency :math:`\sqrt{\Gamma/L}`, rad/s."""
+    damping_ratio: PerItem
+    """Damping ratio, -."""
+    active: PerItem
+    """Whether the mode sloshes (bool).  A mode whose tank is filled below
+    ``min_fill_ratio * radius`` is frozen into :math:`m_B` (its mass as a point mass at its
+    rest station, so mass, CG and inertia are continuous) and ``mass`` is 0 there; its length
+    and hinge are those at the threshold fill (finite)."""
 
 
 @dataclass(frozen=True, eq=False)
 class BendingModes(ArrayRecord):
-    """Bending modes at each point, shape ``batch_shape + (n_bend,)`` in the order of ``names``.
-
-    Attributes
-    ----------
-    names : tuple of str.
-    omega, damping_ratio, generalized_mass, phi_tvc, sigma_tvc, phi_imu, sigma_imu : the
-        fields of :class:`~gnc_slosh.BendingMode` (rad/s, -, kg, -, 1/m, -, 1/m).
-    """
+    """Bending modes at each point, shape ``batch_shape + (n_bend,)`` in the order of ``names``
+    (the fields of :class:`~gnc_slosh.BendingMode`, documented one by one)."""
 
     names: tuple[str, ...]
-    omega: np.ndarray = field(metadata=PER_ITEM)
-    damping_ratio: np.ndarray = field(metadata=PER_ITEM)
-    generalized_mass: np.ndarray = field(metadata=PER_ITEM)
-    phi_tvc: np.ndarray = field(metadata=PER_ITEM)
-    sigma_tvc: np.ndarray = field(metadata=PER_ITEM)
-    phi_imu: np.ndarray = field(metadata=PER_ITEM)
-    sigma_imu: np.ndarray = field(metadata=PER_ITEM)
+    """The modes (``bend_<name>`` states)."""
+    omega: PerItem
+    """Natural frequency, rad/s."""
+    damping_ratio: PerItem
+    """Structural damping ratio, -."""
+    generalized_mass: PerItem
+    r"""Generalised mass :math:`\int \phi^2\,dm`, kg."""
+    phi_tvc: PerItem
+    """Mode displacement at the gimbal, -."""
+    sigma_tvc: PerItem
+    """Mode slope at the gimbal, 1/m."""
+    phi_imu: PerItem
+    """Mode displacement at the IMU, -."""
+    sigma_imu: PerItem
+    """Mode slope at the IMU, 1/m."""
 
 
 class _Alias(Generic[T]):
@@ -218,11 +225,11 @@ class FrozenTimeProperties(ArrayRecord):
     """
 
     source: str
-    trajectory: FlightConditions = field(metadata=RECORD)
-    rigid: RigidBody = field(metadata=RECORD)
-    aero: AeroForces = field(metadata=RECORD)
-    slosh: SloshModes = field(metadata=RECORD)
-    bending: BendingModes = field(metadata=RECORD)
+    trajectory: FlightConditions
+    rigid: RigidBody
+    aero: AeroForces
+    slosh: SloshModes
+    bending: BendingModes
     x_extent: tuple[float, float] | None = None
 
     # the flat names (deprecated aliases, one release)
