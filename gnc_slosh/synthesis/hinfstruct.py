@@ -407,6 +407,55 @@ def hinfstruct(P: control.StateSpace | Sequence[control.StateSpace], block: Bloc
     """
     t0 = time.perf_counter()
     parts = _check_plants(P, nmeas, ncon, block)
+    _check_options(starts=starts, max_iter=max_iter, init_scale=init_scale, ftol=ftol,
+                   stability_margin=stability_margin)
+    aug = _Augmented(parts, block)
+    x_starts = _start_points(block, theta0, starts, seed, init_scale)
+    bounds = _bounds(theta_bound, block)
+    if bounds is not None:
+        x_starts = [np.clip(x, *bounds) for x in x_starts]
+    theta, start_gammas = _multistart(aug, x_starts, _objectives(aug, stability_margin, penalty,
+                                                                 bounds),
+                                      max_iter=max_iter, ftol=ftol,
+                                      stability_margin=stability_margin)
+    if theta is None:
+        raise SolverError(f"hinfstruct: none of the {starts} starts found a controller of the "
+                          f"structure {block!r} that stabilises every plant; try more starts, "
+                          "a stabilising theta0 or a richer structure (check also that each "
+                          "plant is stabilisable and detectable)")
+    gammas, peaks, poles, sa = _verify(parts, block, theta)
+    singular = "; ".join(f"plant {i}: {r}" if len(parts) > 1 else r
+                         for i, r in enumerate(singular_reason(q) for q in parts) if r)
+    if singular:
+        big = float(np.max(np.abs(theta))) if theta.size else 0.0
+        fast, scale = _fastest(parts, block.matrices(theta)[0])
+        limit = UNBOUNDED_RATIO * max(1.0, init_scale)
+        if theta_bound is None and (not big <= limit or not fast <= UNBOUNDED_RATIO * scale):
+            # the infimum lies at infinite gain: return the best design within |theta| <= limit
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)
+                r = hinfstruct(P, block, nmeas, ncon, starts=starts, seed=seed, theta0=theta0,
+                               init_scale=init_scale, max_iter=max_iter, ftol=ftol,
+                               stability_margin=stability_margin, theta_bound=limit,
+                               penalty=penalty)
+            reason = _unbounded_reason(parts, block, r, singular, big=big, fast=fast,
+                                       limit=limit)
+            warnings.warn(f"hinfstruct: singular problem ({reason})", UserWarning, stacklevel=2)
+            return dataclasses.replace(r, singular=reason, time_s=time.perf_counter() - t0)
+        warnings.warn(f"hinfstruct: singular problem ({singular}): the infimum may lie at "
+                      "infinite gain; the design returned is bounded", UserWarning, stacklevel=2)
+    p0 = parts[0]
+    K = block.controller(theta, inputs=p0.y_names, outputs=p0.u_names)
+    return HinfStructResult(gamma=float(max(gammas)), gammas=np.array(gammas),
+                            omega_peak=np.array(peaks), controller=K, theta=theta, block=block,
+                            closed_loop_poles=tuple(poles), stable=bool(sa < 0),
+                            spectral_abscissa=sa, start_gammas=start_gammas,
+                            n_evaluations=aug.n_eval, time_s=time.perf_counter() - t0,
+                            singular=singular)
+
+
+def _check_options(*, starts, max_iter, init_scale, ftol, stability_margin) -> None:
+    """InputError for a bad count of starts or iterations, or a negative tolerance."""
     if isinstance(starts, bool) or not isinstance(starts, (int, np.integer)) or starts < 1:
         raise InputError("hinfstruct", "starts", starts, "must be a positive integer")
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
@@ -419,34 +468,45 @@ def hinfstruct(P: control.StateSpace | Sequence[control.StateSpace], block: Bloc
                     ("stability_margin", stability_margin)):
         if not (isinstance(v, (int, float, np.floating)) and np.isfinite(v) and v >= 0):
             raise InputError("hinfstruct", name, v, "must be a finite number >= 0")
-    aug = _Augmented(parts, block)
+
+
+def _bounds(theta_bound, block):
+    """``(lower, upper)`` arrays of length ``n_params`` of the ``theta_bound`` option, or None."""
+    if theta_bound is None:
+        return None
+    if isinstance(theta_bound, (int, float)) and theta_bound > 0:
+        lo = np.full(block.n_params, -float(theta_bound))
+        return lo, -lo
+    try:
+        lo, hi = (np.broadcast_to(np.asarray(b, dtype=float), (block.n_params,))
+                  for b in theta_bound)
+    except (TypeError, ValueError):
+        raise InputError("hinfstruct", "theta_bound", theta_bound,
+                         "must be a positive number or a (lower, upper) pair of "
+                         f"arrays of length {block.n_params}") from None
+    if not np.all(lo < hi):
+        raise InputError("hinfstruct", "theta_bound", theta_bound,
+                         "needs lower < upper for every parameter")
+    return lo, hi
+
+
+def _start_points(block, theta0, starts, seed, init_scale):
+    """``theta0`` (when given) and random starts from ``block.initial``."""
     rng = np.random.default_rng(seed)
     x_starts = []
     if theta0 is not None:
         x_starts.append(block.check(theta0))
     while len(x_starts) < starts:
         x_starts.append(block.initial(rng, scale=init_scale))
+    return x_starts
 
-    if theta_bound is not None:
-        if isinstance(theta_bound, (int, float)) and theta_bound > 0:
-            lo = np.full(block.n_params, -float(theta_bound))
-            hi = -lo
-        else:
-            try:
-                lo, hi = (np.broadcast_to(np.asarray(b, dtype=float), (block.n_params,))
-                          for b in theta_bound)  # type: ignore[union-attr]
-            except (TypeError, ValueError):
-                raise InputError("hinfstruct", "theta_bound", theta_bound,
-                                 "must be a positive number or a (lower, upper) pair of "
-                                 f"arrays of length {block.n_params}") from None
-            if not np.all(lo < hi):
-                raise InputError("hinfstruct", "theta_bound", theta_bound,
-                                 "needs lower < upper for every parameter")
-        x_starts = [np.clip(x, lo, hi) for x in x_starts]
 
+def _objectives(aug, stability_margin, penalty, bounds):
+    """The (H-infinity + penalty, spectral abscissa) objectives, infinite outside the bounds."""
     def bounded(fun):
-        if theta_bound is None:
+        if bounds is None:
             return fun
+        lo, hi = bounds
 
         def f(x):
             if np.any(x < lo) or np.any(x > hi):
@@ -461,14 +521,19 @@ def hinfstruct(P: control.StateSpace | Sequence[control.StateSpace], block: Bloc
         p, gp = penalty(x)
         return (f + p, None if gp is None else g + gp) if np.isfinite(p) else (np.inf, None)
 
-    f_hinf = bounded(penalised)
-    f_alpha = bounded(aug.abscissa)
+    return bounded(penalised), bounded(aug.abscissa)
 
+
+def _multistart(aug, x_starts, objectives, *, max_iter, ftol, stability_margin):
+    """Each start: BFGS on the spectral abscissa until stabilising (if it is not), then on the
+    H-infinity objective.  Returns the best parameters (None: no start stabilised) and each
+    start's objective (inf where it did not stabilise)."""
+    f_hinf, f_alpha = objectives
     target = -max(10.0 * stability_margin, 1e-3)
     best = (np.inf, None)
-    start_gammas = np.full(starts, np.inf)
+    start_gammas = np.full(len(x_starts), np.inf)
     for s, x in enumerate(x_starts):
-        aug.hints = [None] * len(parts)
+        aug.hints = [None] * len(aug.plants)
         alpha, _ = aug.abscissa(x)
         if alpha >= target:
             x, alpha = _bfgs(f_alpha, x, max_iter=max_iter, ftol=0.0,
@@ -479,19 +544,18 @@ def hinfstruct(P: control.StateSpace | Sequence[control.StateSpace], block: Bloc
         start_gammas[s] = f
         if f < best[0]:
             best = (f, x)
-    if best[1] is None:
-        raise SolverError(f"hinfstruct: none of the {starts} starts found a controller of the "
-                          f"structure {block!r} that stabilises every plant; try more starts, "
-                          "a stabilising theta0 or a richer structure (check also that each "
-                          "plant is stabilisable and detectable)")
-    theta = best[1]
-    # independent verification: closed loop built by the generic LFT, tight norm
+    return best[1], start_gammas
+
+
+def _verify(parts, block, theta):
+    """Independent verification: each closed loop built by the generic LFT, its tight norm
+    (the larger of the bisection's and the sweep's attained values), peak frequency and poles;
+    and the spectral abscissa of all of them."""
     Ak, Bk, Ck, Dk = block.matrices(theta)
     gammas, peaks, poles = [], [], []
     for i, p in enumerate(parts):
         Acl, Bcl, Ccl, Dcl = lower_lft(p, Ak, Bk, Ck, Dk)
-        lam = np.linalg.eigvals(Acl)
-        poles.append(lam)
+        poles.append(np.linalg.eigvals(Acl))
         g, w = hinf_norm_ss(Acl, Bcl, Ccl, Dcl, rtol=1e-10)
         # both are attained singular values (lower bounds): report the larger
         g = max(g, check_against_sweep(g, Acl, Bcl, Ccl, Dcl, source=f"hinfstruct (plant {i})"))
@@ -499,44 +563,24 @@ def hinfstruct(P: control.StateSpace | Sequence[control.StateSpace], block: Bloc
         peaks.append(w)
     all_poles = np.concatenate(poles) if poles else np.zeros(0)
     sa = float(np.max(all_poles.real)) if all_poles.size else -np.inf
-    p0 = parts[0]
-    singular = "; ".join(f"plant {i}: {r}" if len(parts) > 1 else r
-                         for i, r in enumerate(singular_reason(q) for q in parts) if r)
-    if singular:
-        big = float(np.max(np.abs(theta))) if theta.size else 0.0
-        fast, scale = _fastest(parts, Ak)
-        limit = UNBOUNDED_RATIO * max(1.0, init_scale)
-        if theta_bound is None and (not big <= limit or not fast <= UNBOUNDED_RATIO * scale):
-            # the infimum lies at infinite gain: return the best design within |theta| <= limit
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", UserWarning)
-                r = hinfstruct(P, block, nmeas, ncon, starts=starts, seed=seed, theta0=theta0,
-                               init_scale=init_scale, max_iter=max_iter, ftol=ftol,
-                               stability_margin=stability_margin, theta_bound=limit,
-                               penalty=penalty)
-            fast_r, scale_r = _fastest(parts, block.matrices(r.theta)[0])
-            if not fast_r <= UNBOUNDED_RATIO * scale_r:
-                # bounded parameters, still unbounded poles: no implementable design
-                raise SolverError(
-                    f"hinfstruct: singular problem ({singular}): the infimum lies at infinite "
-                    f"gain and even with |theta| <= {limit:.3g} the controller has a pole at "
-                    f"{fast_r:.3g} rad/s ({fast_r / scale_r:.3g} times the plant's time "
-                    "scale); set theta_bound, or penalise every control in z and give every "
-                    "measurement noise")
-            reason = (f"{r.singular}; unbounded: without a bound the optimiser drove the "
-                          f"controller towards infinite gain (largest parameter {big:.3g}, "
-                          f"fastest pole {fast:.3g} rad/s), the infimum lies at infinite gain; "
-                          f"the design returned is the best with |theta| <= {limit:.3g} "
-                          "(set theta_bound, or penalise every control in z and give every "
-                          "measurement noise)")
-            warnings.warn(f"hinfstruct: singular problem ({reason})", UserWarning, stacklevel=2)
-            return dataclasses.replace(r, singular=reason, time_s=time.perf_counter() - t0)
-        warnings.warn(f"hinfstruct: singular problem ({singular}): the infimum may lie at "
-                      "infinite gain; the design returned is bounded", UserWarning, stacklevel=2)
-    K = block.controller(theta, inputs=p0.y_names, outputs=p0.u_names)
-    return HinfStructResult(gamma=float(max(gammas)), gammas=np.array(gammas),
-                            omega_peak=np.array(peaks), controller=K, theta=theta, block=block,
-                            closed_loop_poles=tuple(poles), stable=bool(sa < 0),
-                            spectral_abscissa=sa, start_gammas=start_gammas,
-                            n_evaluations=aug.n_eval, time_s=time.perf_counter() - t0,
-                            singular=singular)
+    return gammas, peaks, poles, sa
+
+
+def _unbounded_reason(parts, block, r, singular, *, big, fast, limit) -> str:
+    """Why the bounded re-run ``r`` of a singular problem is returned (SolverError when even
+    its controller has a pole beyond ``UNBOUNDED_RATIO`` times the plant's time scale)."""
+    fast_r, scale_r = _fastest(parts, block.matrices(r.theta)[0])
+    if not fast_r <= UNBOUNDED_RATIO * scale_r:
+        # bounded parameters, still unbounded poles: no implementable design
+        raise SolverError(
+            f"hinfstruct: singular problem ({singular}): the infimum lies at infinite "
+            f"gain and even with |theta| <= {limit:.3g} the controller has a pole at "
+            f"{fast_r:.3g} rad/s ({fast_r / scale_r:.3g} times the plant's time "
+            "scale); set theta_bound, or penalise every control in z and give every "
+            "measurement noise")
+    return (f"{r.singular}; unbounded: without a bound the optimiser drove the "
+            f"controller towards infinite gain (largest parameter {big:.3g}, "
+            f"fastest pole {fast:.3g} rad/s), the infimum lies at infinite gain; "
+            f"the design returned is the best with |theta| <= {limit:.3g} "
+            "(set theta_bound, or penalise every control in z and give every "
+            "measurement noise)")
