@@ -400,118 +400,169 @@ def _locate(vehicle, actuators, t_lo, t_hi, coupled, a_idx, s_idx, lo_state, see
     Bracket ``k`` is of the coupled verdict (``coupled[k]``, the mode followed by continuity
     of its pole and pendulum vector from ``seed`` at the lower end) or of the classic rule
     (mode ``s_idx[k]``).  Each round evaluates ``SECTIONS - 1`` interior points of every
-    bracket in one call (the rule's brackets need the properties only) and keeps the first
-    sub-interval over which the state changes: ``log2 SECTIONS`` steps of a bisection at a
-    time, as many as the bisection to a width at most ``tol / 2`` takes.  A coupled bracket
+    bracket in one call (the rule's brackets need the properties only,
+    :func:`_rule_states`) and keeps the first sub-interval over which the state changes
+    (:func:`_narrow`): ``log2 SECTIONS`` steps of a bisection at a time, as many as the
+    bisection to a width at most ``tol / 2`` takes (:func:`_rounds`).  A coupled bracket
     whose points share one active-mode pattern has its poles followed from the lower end by
-    the Newton kernel (:func:`_follow_brackets`); the others, and those where continuation
+    the Newton kernel (:func:`_continued_states`); the others, and those where continuation
     is unsafe, get the reference analysis at the interior points, the tracked mode matched
-    by continuity of pole and pendulum vector (by pole alone when it came by continuation).
-    Returns the located times (midpoints), whether the verdict was defined (mode active,
-    actuator with force) on both sides of each, and the reference evaluation
-    (:func:`_evaluate`) there.
+    by continuity of pole and pendulum vector (by pole alone when it came by continuation,
+    :func:`_reference_states`).  Returns the located times (midpoints), whether the verdict
+    was defined (mode active, actuator with force) on both sides of each, and the reference
+    evaluation (:func:`_evaluate`) there (:func:`_located_ends`).
     """
     lo, hi = t_lo.copy(), t_hi.copy()
     n = lo.size
     pole, vec, allp, lab = (x.copy() for x in seed)
+    track = _Tracked(pole=pole, vec=vec, allp=allp, lab=lab, followed=np.zeros(n, bool))
     cp = np.flatnonzero(coupled)
     used = np.unique(a_idx[cp])                     # actuators with a coupled bracket
     a_sub = np.zeros(n, int)
     a_sub[cp] = np.searchsorted(used, a_idx[cp])
     cols = [0 if actuators[a] == "tvc" else 1 for a in used]
-    # the levels of a bisection to tol / 2, SECTIONS (a power of 2) at a time: the final
-    # bracket is the bisection's (the same dyadic sub-interval of the scan bracket)
-    levels = int(np.ceil(np.log2(max(float(np.max(hi - lo)), tol) / tol))) + 1
-    per = int(np.log2(SECTIONS))
-    plan = [SECTIONS] * (levels // per) + ([2 ** (levels % per)] if levels % per else [])
-    followed = np.zeros(n, bool)      # brackets whose tracked pole came by continuation
-
-    def nearest(p, v, cand_p, cand_v):
-        d = _mode_distance(p[:, None], v[:, None, :], cand_p, cand_v)
-        return np.argmin(d[:, 0, :], axis=1)
-
-    for K in plan:
+    for K in _rounds(float(np.max(hi - lo)), tol):
         # each bracket's lower end and interior points (n, K): the rule needs the interior, the
         # continuation of the coupled verdict starts at the lower end
         t = lo[:, None] + (hi - lo)[:, None] * (np.arange(K) / K)
         props = frozen_time_properties(vehicle, t.ravel())
-        t = t[:, 1:]
-        state = np.zeros((n, K - 1), bool)
-        act = props.slosh_active.reshape(n, K, -1)
-        xm = props.slosh_x_mass.reshape(n, K, -1)[:, 1:]
-        xcg = props.x_cg.reshape(n, K)[:, 1:]
-        rule = np.flatnonzero(~coupled)
-        if rule.size:
-            for a, name in enumerate(actuators):
-                r = rule[a_idx[rule] == a]
-                if not r.size:
-                    continue
-                xa = (props.x_tvc if name == "tvc" else props.x_fin).reshape(n, K)[r, 1:]
-                xp = _pp.percussion_station(props.mass.reshape(n, K)[r, 1:], xcg[r],
-                                            props.inertia.reshape(n, K)[r, 1:], xa)
-                m = xm[r, :, s_idx[r]]
-                state[r] = ((m - xcg[r]) * (m - xp) < 0) & act[r, 1:, s_idx[r]]
-        # coupled brackets with one active-mode pattern that holds the tracked mode: followed
-        # by continuation; the others (and those where it is unsafe) by the reference
-        uniform = (act == act[:, :1]).all(axis=(1, 2)) & act[np.arange(n), 0, lab]
-        fall = cp[~uniform[cp]]
-        for pattern in np.unique(act[cp[uniform[cp]], 0], axis=0):
-            br = cp[uniform[cp] & (act[cp, 0] == pattern).all(axis=1)]
-            ok, vals, st = _follow_brackets(props, br, K, pattern, allp[br], lab[br], cols,
-                                            a_sub[br])
-            good = br[ok]
-            state[good] = st[ok]
-            changed = st[ok] != lo_state[good, None]
-            first = np.where(changed.any(axis=1), np.argmax(changed, axis=1), K - 1)
-            modes = np.flatnonzero(pattern)
-            # at the new lower end: interior point first - 1 (vals[:, 0] is the lower end)
-            allp[np.ix_(good, modes)] = vals[ok, first]
-            followed[good] = True
-            fall = np.concatenate([fall, br[~ok]])
+        state = _rule_states(props, n, K, np.flatnonzero(~coupled), actuators, a_idx, s_idx)
+        fall = _continued_states(state, track, props, cp, K, cols, a_sub, lo_state)
         if fall.size:
-            fall = np.sort(fall)
-            sub = props.take((fall[:, None] * K + np.arange(1, K)).ravel())
-            res = frozen_time_analysis(sub, [actuators[a] for a in used])  # bracketed only
-            bad = (res.ind_coupled > 0) & res.defined
-            shp = (fall.size, K - 1)
-            P = res.pole.reshape(shp + res.pole.shape[1:])
-            V = res.pole_vectors.reshape(shp + res.pole_vectors.shape[1:])
-            B = bad.reshape(shp + bad.shape[1:])
-            # a pole that came by continuation is matched by its value (no pendulum vector)
-            p_c = np.where(followed[fall], allp[fall, lab[fall]], pole[fall])
-            v_c = np.where(followed[fall][:, None], 0.0, vec[fall])
-            ap_c, lab_c = allp[fall], lab[fall]
-            rows = np.arange(fall.size)
-            same_so_far = np.ones(fall.size, bool)
-            for j in range(K - 1):
-                jm = nearest(p_c, v_c, P[:, j], V[:, j])
-                st = B[rows, j, a_sub[fall], jm]
-                state[fall, j] = st
-                keep = same_so_far & (st == lo_state[fall])
-                p_c = np.where(keep, P[rows, j, jm], p_c)
-                v_c = np.where(keep[:, None], V[rows, j, jm], v_c)
-                ap_c = np.where(keep[:, None], P[:, j], ap_c)
-                lab_c = np.where(keep, jm, lab_c)
-                same_so_far = keep
-            pole[fall], vec[fall], allp[fall], lab[fall] = p_c, v_c, ap_c, lab_c
-            followed[fall] = False
-        changed = state != lo_state[:, None]
-        any_c = changed.any(axis=1)
-        first = np.where(any_c, np.argmax(changed, axis=1), K - 1)
-        rr = np.arange(n)
-        new_lo = np.where(first > 0, t[rr, np.maximum(first - 1, 0)], lo)
-        new_hi = np.where(first < K - 1, t[rr, np.minimum(first, K - 2)], hi)
-        lo, hi = new_lo, new_hi
-    pole = np.where(followed, allp[np.arange(n), lab], pole)
-    vec = np.where(followed[:, None], 0.0, vec)
+            _reference_states(state, track, props, np.sort(fall), K,
+                              [actuators[a] for a in used], a_sub, lo_state)
+        lo, hi = _narrow(state, lo_state, t[:, 1:], lo, hi)
+    return _located_ends(vehicle, actuators, lo, hi, track, cp, a_idx, s_idx)
+
+
+@dataclass
+class _Tracked:
+    """The tracked mode of each bracket at its current lower end (updated in place): its pole
+    and pendulum vector, every pole there and the tracked one's index among them, and whether
+    the pole came by continuation (then it has no pendulum vector)."""
+
+    pole: np.ndarray
+    vec: np.ndarray
+    allp: np.ndarray
+    lab: np.ndarray
+    followed: np.ndarray
+
+
+def _rounds(width, tol):
+    """Sections per round: the levels of a bisection to ``tol / 2``, ``SECTIONS`` (a power of
+    2) at a time, so that the final bracket is the bisection's (the same dyadic sub-interval
+    of the scan bracket)."""
+    levels = int(np.ceil(np.log2(max(width, tol) / tol))) + 1
+    per = int(np.log2(SECTIONS))
+    return [SECTIONS] * (levels // per) + ([2 ** (levels % per)] if levels % per else [])
+
+
+def _nearest(p, v, cand_p, cand_v):
+    """Index of the candidate nearest to each tracked mode (pole and pendulum vector)."""
+    d = _mode_distance(p[:, None], v[:, None, :], cand_p, cand_v)
+    return np.argmin(d[:, 0, :], axis=1)
+
+
+def _rule_states(props, n, K, rule, actuators, a_idx, s_idx):
+    """The (n, K - 1) bad states at the interior points; those of the classic-rule brackets
+    ``rule`` set (mass between the CG and the centre of percussion, mode active)."""
+    state = np.zeros((n, K - 1), bool)
+    act = props.slosh_active.reshape(n, K, -1)
+    xm = props.slosh_x_mass.reshape(n, K, -1)[:, 1:]
+    xcg = props.x_cg.reshape(n, K)[:, 1:]
+    for a, name in enumerate(actuators):
+        r = rule[a_idx[rule] == a]
+        if not r.size:
+            continue
+        xa = (props.x_tvc if name == "tvc" else props.x_fin).reshape(n, K)[r, 1:]
+        xp = _pp.percussion_station(props.mass.reshape(n, K)[r, 1:], xcg[r],
+                                    props.inertia.reshape(n, K)[r, 1:], xa)
+        m = xm[r, :, s_idx[r]]
+        state[r] = ((m - xcg[r]) * (m - xp) < 0) & act[r, 1:, s_idx[r]]
+    return state
+
+
+def _continued_states(state, track, props, cp, K, cols, a_sub, lo_state):
+    """Coupled brackets with one active-mode pattern that holds the tracked mode: their states
+    by continuation (:func:`_follow_brackets`), set in ``state``; returns the coupled brackets
+    left for the reference analysis (other patterns, or continuation unsafe)."""
+    n = state.shape[0]
+    act = props.slosh_active.reshape(n, K, -1)
+    uniform = (act == act[:, :1]).all(axis=(1, 2)) & act[np.arange(n), 0, track.lab]
+    fall = cp[~uniform[cp]]
+    for pattern in np.unique(act[cp[uniform[cp]], 0], axis=0):
+        br = cp[uniform[cp] & (act[cp, 0] == pattern).all(axis=1)]
+        ok, vals, st = _follow_brackets(props, br, K, pattern, track.allp[br], track.lab[br],
+                                        cols, a_sub[br])
+        good = br[ok]
+        state[good] = st[ok]
+        changed = st[ok] != lo_state[good, None]
+        first = np.where(changed.any(axis=1), np.argmax(changed, axis=1), K - 1)
+        # at the new lower end: interior point first - 1 (vals[:, 0] is the lower end)
+        track.allp[np.ix_(good, np.flatnonzero(pattern))] = vals[ok, first]
+        track.followed[good] = True
+        fall = np.concatenate([fall, br[~ok]])
+    return fall
+
+
+def _reference_states(state, track, props, fall, K, used_names, a_sub, lo_state):
+    """Brackets ``fall``: the reference analysis at their interior points, the tracked mode
+    matched point by point by continuity (by its pole alone when it came by continuation) up
+    to the first change of state; their states set in ``state``, their tracking updated."""
+    sub = props.take((fall[:, None] * K + np.arange(1, K)).ravel())
+    res = frozen_time_analysis(sub, used_names)  # bracketed only
+    bad = (res.ind_coupled > 0) & res.defined
+    shp = (fall.size, K - 1)
+    P = res.pole.reshape(shp + res.pole.shape[1:])
+    V = res.pole_vectors.reshape(shp + res.pole_vectors.shape[1:])
+    B = bad.reshape(shp + bad.shape[1:])
+    # a pole that came by continuation is matched by its value (no pendulum vector)
+    followed = track.followed[fall]
+    p_c = np.where(followed, track.allp[fall, track.lab[fall]], track.pole[fall])
+    v_c = np.where(followed[:, None], 0.0, track.vec[fall])
+    ap_c, lab_c = track.allp[fall], track.lab[fall]
+    rows = np.arange(fall.size)
+    same_so_far = np.ones(fall.size, bool)
+    for j in range(K - 1):
+        jm = _nearest(p_c, v_c, P[:, j], V[:, j])
+        st = B[rows, j, a_sub[fall], jm]
+        state[fall, j] = st
+        keep = same_so_far & (st == lo_state[fall])
+        p_c = np.where(keep, P[rows, j, jm], p_c)
+        v_c = np.where(keep[:, None], V[rows, j, jm], v_c)
+        ap_c = np.where(keep[:, None], P[:, j], ap_c)
+        lab_c = np.where(keep, jm, lab_c)
+        same_so_far = keep
+    track.pole[fall], track.vec[fall], track.allp[fall], track.lab[fall] = p_c, v_c, ap_c, lab_c
+    track.followed[fall] = False
+
+
+def _narrow(state, lo_state, t, lo, hi):
+    """Each bracket narrowed to the first sub-interval over which the state changes (the last
+    one when it does not change at the interior points ``t``, (n, K - 1))."""
+    K = t.shape[1] + 1
+    changed = state != lo_state[:, None]
+    first = np.where(changed.any(axis=1), np.argmax(changed, axis=1), K - 1)
+    rr = np.arange(state.shape[0])
+    new_lo = np.where(first > 0, t[rr, np.maximum(first - 1, 0)], lo)
+    new_hi = np.where(first < K - 1, t[rr, np.minimum(first, K - 2)], hi)
+    return new_lo, new_hi
+
+
+def _located_ends(vehicle, actuators, lo, hi, track, cp, a_idx, s_idx):
+    """The midpoints of the final brackets, whether the verdict is defined at both ends (the
+    tracked mode matched there), and the reference evaluation at the midpoints."""
+    n = lo.size
+    pole = np.where(track.followed, track.allp[np.arange(n), track.lab], track.pole)
+    vec = np.where(track.followed[:, None], 0.0, track.vec)
     mid = 0.5 * (lo + hi)
     ends = _evaluate(vehicle, np.concatenate([lo, hi, mid]), actuators)
     act = ends["props"].slosh_active
     ok = act[:n][np.arange(n), s_idx] & act[n:2 * n][np.arange(n), s_idx]
     if cp.size:
         er = ends["analysis"]
-        jl = nearest(pole[cp], vec[cp], er.pole[:n][cp], er.pole_vectors[:n][cp])
-        jh = nearest(pole[cp], vec[cp], er.pole[n:2 * n][cp], er.pole_vectors[n:2 * n][cp])
+        jl = _nearest(pole[cp], vec[cp], er.pole[:n][cp], er.pole_vectors[:n][cp])
+        jh = _nearest(pole[cp], vec[cp], er.pole[n:2 * n][cp], er.pole_vectors[n:2 * n][cp])
         ok[cp] = (er.defined[:n][cp, a_idx[cp], jl] & er.defined[n:2 * n][cp, a_idx[cp], jh])
     return mid, ok, _take_ev(ends, np.arange(2 * n, 3 * n))
 
