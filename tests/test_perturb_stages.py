@@ -191,3 +191,17 @@ def test_nominal_values_leave_the_properties_unchanged():
 ])
 def test_reasons_join(flags, expected):
     assert list(st.reasons(flags, 2)) == expected
+
+
+def test_loop_reasons_follow_the_property_reasons():
+    v, ctx, t = _ctx("demonstrator", ("structure.mass", -1.0, 2.0), ("actuator.omega", -1, 2),
+                     ("controller.delay", -0.1, 0.1), n=3)
+    from gnc_slosh.dispersions.perturb import controller_values
+    x = np.array([[-0.5, -1.0, -0.01], [1.0, 1.0, 0.02], [1.0, 1.0, -0.01]])
+    cv = controller_values(ctx.bound, ctx.controller, x)
+    assert list(cv["reason"]) == ["non-positive servo frequency; negative loop delay", "",
+                                  "negative loop delay"]
+    _, reason = perturbed_properties(ctx.bound, v, ctx.props, x)
+    assert list(st.join(reason, cv["reason"])) == [
+        "non-positive dry mass; non-positive servo frequency; negative loop delay", "",
+        "negative loop delay"]

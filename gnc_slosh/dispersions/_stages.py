@@ -24,7 +24,7 @@ from ..properties import (AeroForces, BendingModes, FlightConditions, FrozenTime
 
 __all__ = ["Flags", "Pendula", "pendula", "liquid_budget", "dry_structure", "rigid_body",
            "acceleration", "slosh_modes", "aero_forces", "bending_modes", "non_finite",
-           "reasons"]
+           "reasons", "join"]
 
 #: Failure reasons of a stage: ``[(mask of the samples, shape (S,), reason), ...]``.
 Flags = list[tuple[np.ndarray, str]]
@@ -233,3 +233,9 @@ def reasons(flags: Flags, n: int) -> np.ndarray:
         m = np.asarray(mask, bool)
         out[m] = np.where(out[m] == "", text, out[m] + "; " + text)
     return out.astype(str)
+
+
+def join(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Two (n,) arrays of reasons joined element by element (``a`` first, ``"; "``)."""
+    a, b = np.asarray(a, str), np.asarray(b, str)
+    return np.where(a == "", b, np.where(b == "", a, np.char.add(np.char.add(a, "; "), b)))

@@ -24,6 +24,7 @@ from ..errors import InputError
 from ..models.loop_assembly import section_matrices
 from ..models.stack import pitch_plane_models
 from ..properties import FrozenTimeProperties, frozen_time_properties
+from . import _stages as _st
 from .perturb import BoundSpec, bind, controller_values, perturbed_properties
 from .spec import DispersionSpec
 
@@ -124,7 +125,9 @@ def evaluate_samples(ctx: Context, values: ArrayLike, *,
         ``(S, n_t)``, NaN where the closed loop is unstable; ``closed_loop_stable``
         ``(S, n_t)``; ``mode_unstable`` and ``mode_defined`` ``(S, n_t, n_a, n_s)`` (coupled
         verdict per actuator and slosh mode); ``reason`` ``(S,)`` (``""`` for a physical
-        sample; an unphysical one has NaN margins and is not evaluated).
+        sample; else every reason, those of :func:`perturbed_properties` then those of
+        :func:`controller_values`; an unphysical sample has NaN margins and is not
+        evaluated).
 
     Notes
     -----
@@ -141,7 +144,7 @@ def evaluate_samples(ctx: Context, values: ArrayLike, *,
     n_a, n_s = len(ctx.actuators), len(ctx.props.slosh_names)
     props, reason = perturbed_properties(ctx.bound, ctx.vehicle, ctx.props, values)
     cv_ = controller_values(ctx.bound, ctx.controller, values)
-    reason = np.where(reason == "", cv_["reason"], reason)
+    reason = _st.join(reason, cv_["reason"])        # the properties' reasons first
     out = {f: np.full((S, n_t), np.nan) for f in MARGINS + ("disk_omega",)}
     out["closed_loop_stable"] = np.zeros((S, n_t), bool)
     out["mode_unstable"] = np.zeros((S, n_t, n_a, n_s), bool)

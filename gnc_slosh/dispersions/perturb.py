@@ -225,8 +225,9 @@ def controller_values(bound: BoundSpec, ctrl: Controller,
                       values: ArrayLike) -> dict[str, Any]:
     """Per-sample servo frequency (rad/s), damping ratio and loop delay (s), shape (S,).
 
-    Entries are None when the controller has no actuator; ``reason`` (S,) flags a
-    non-positive servo frequency or damping ratio or a negative delay.
+    Entries are None when the controller has no actuator; ``reason`` (S,) gives every one of
+    a non-positive servo frequency, a non-positive damping ratio and a negative delay (in
+    this order, joined by ``"; "``).
 
     Parameters
     ----------
@@ -254,21 +255,22 @@ def controller_values(bound: BoundSpec, ctrl: Controller,
         return values[:, got[0][0]] if got else np.full(S, default)
 
     act = ctrl.actuator
-    reason = np.full(S, "", dtype=object)
+    flags: _st.Flags = []
     omega = damping = None
     if act is not None:
         omega = act.omega * col("actuator.omega", 1.0)
-        reason[(omega <= 0) & (reason == "")] = "non-positive servo frequency"
+        flags.append((omega <= 0, "non-positive servo frequency"))
         omega = np.where(omega > 0, omega, act.omega)
         if act.damping_ratio is not None:
             damping = col("actuator.damping_ratio", act.damping_ratio)
-            reason[(damping <= 0) & (reason == "")] = "non-positive servo damping ratio"
+            flags.append((damping <= 0, "non-positive servo damping ratio"))
             damping = np.where(damping > 0, damping, act.damping_ratio)
     delay = col("controller.delay", ctrl.delay)
-    reason[(delay < 0) & (reason == "")] = "negative loop delay"
+    flags.append((delay < 0, "negative loop delay"))
     delay = np.maximum(delay, 0.0)
+    reason = _st.reasons(flags, S)
     dispersed = any(bound.get(p) for p in _LOOP_TARGETS)
-    return dict(omega=omega, damping_ratio=damping, delay=delay, reason=reason.astype(str),
+    return dict(omega=omega, damping_ratio=damping, delay=delay, reason=reason,
                 dispersed=dispersed)
 
 
