@@ -503,7 +503,7 @@ def pitch_plane_models(props: FrozenTimeProperties) -> PitchPlaneStack:
     if not isinstance(props, FrozenTimeProperties):
         raise InputError("pitch_plane_models", "props", type(props).__name__,
                          "must be a gnc_slosh.properties.FrozenTimeProperties")
-    active = props.slosh.active.reshape((-1, len(props.slosh.names)))
+    active = props.slosh.active.reshape((len(props), len(props.slosh.names)))
     n = active.shape[0]
     if n == 0:
         raise InputError("pitch_plane_models", "props", "0 points", "no flight points")
