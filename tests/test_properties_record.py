@@ -146,35 +146,15 @@ def test_a_part_of_negative_mass_removes_it():
     assert J == pytest.approx(25.0, rel=1e-12)
 
 
-RIGID_VEHICLE = """
-name = "rigid"
-default_trajectory = "rigid_trajectory.csv"
-[provenance]
-source = "test fixture: no tanks, no bending, no aero"
-[structure]
-mass = 10000.0
-station_cg = 10.0
-inertia = 2.0e5
-[engine]
-gimbal_station = 0.0
-max_deflection = 0.1
-[imu]
-station = 15.0
-"""
-RIGID_TRAJECTORY = """# test fixture
-time [s],thrust [N],axial_accel [m/s^2],dynamic_pressure [Pa],mach [-],airspeed [m/s],altitude [m]
-0.0,2.0e5,10.0,0.0,0.0,0.0,0.0
-20.0,3.0e5,20.0,0.0,0.0,200.0,3000.0
-"""
-
-
 def test_a_vehicle_without_modes_keeps_its_empty_axes(tmp_path):
     """No tanks and no bending: the per-item arrays have 0 items through every operation,
     and the stacked model of the flattened samples x times is the rigid body's."""
+    from test_tune import TINY, TINY_TRAJECTORY        # the rigid vehicle of the tune tests
+
     from gnc_slosh.models import pitch_plane_model, pitch_plane_models
-    (tmp_path / "rigid.toml").write_text(RIGID_VEHICLE)
-    (tmp_path / "rigid_trajectory.csv").write_text(RIGID_TRAJECTORY)
-    p = frozen_time_properties(load_vehicle(tmp_path / "rigid.toml"), [0.0, 10.0, 20.0])
+    (tmp_path / "tiny.toml").write_text(TINY)
+    (tmp_path / "tiny_trajectory.csv").write_text(TINY_TRAJECTORY)
+    p = frozen_time_properties(load_vehicle(tmp_path / "tiny.toml"), [0.0, 10.0, 20.0])
     s = p.tile(2)
     assert s.slosh.omega.shape == (2, 3, 0) and s.bending.omega.shape == (2, 3, 0)
     assert s.flatten().slosh.active.shape == (6, 0) and s.flatten().reshape((2, 3)) == s
