@@ -2,7 +2,7 @@
 model, across modes freezing, stacks of any leading shape, signal selection, stacked loops
 against the python-control interconnect, bad input."""
 
-from dataclasses import fields, replace
+from dataclasses import replace
 from pathlib import Path
 
 import control

@@ -2,12 +2,13 @@ r"""Dispersed vehicles as arrays: the nominal frozen-time properties perturbed p
 
 :func:`perturbed_properties` turns the nominal
 :class:`~gnc_slosh.properties.FrozenTimeProperties` of ``n_t`` times and a ``(S, d)`` table of
-parameter values into properties of leading shape ``(S, n_t)`` (flattened to ``S n_t`` points
-for the stacked model) in a few array operations, without rebuilding a vehicle per sample.
-Each rule is the exact effect of the corresponding change of the vehicle description
-(tested against :func:`~gnc_slosh.properties.frozen_time_properties` of a modified vehicle),
-except where its docstring says otherwise.  Unphysical samples are flagged, with a reason,
-never dropped silently.
+parameter values into properties of batch shape ``(S, n_t)`` (flattened to ``S n_t`` points
+for the stacked model) in a few array operations per physics stage
+(:mod:`gnc_slosh.dispersions._stages`), without rebuilding a vehicle per sample.  Each stage
+is the exact effect of the corresponding change of the vehicle description (tested against
+:func:`~gnc_slosh.properties.frozen_time_properties` of a modified vehicle), except where its
+docstring says otherwise.  Unphysical samples are flagged with every reason found, in the
+order of :data:`REASON_ORDER`, never dropped silently.
 """
 
 from __future__ import annotations
