@@ -332,7 +332,10 @@ def _tanks(vehicle: Vehicle, cond: FlightConditions, prop: np.ndarray):
         fills.append(h)
         tk, zeta = _tank_modes(vehicle, tank, h, prop[:, j], cond)
         x_b = tank.bottom_station
-        fixed.append(_km.moments(tk["fixed_mass"], x_b + tk["fixed_height"], tk["fixed_inertia"]))
+        # the fixed liquid as two parts of its moments (parallel-axis theorem): its own inertia,
+        # then its mass at its CG (the order of the earlier implementation's sums, bit for bit)
+        fixed += [_km.moments(0.0, 0.0, tk["fixed_inertia"]),
+                  _km.moments(tk["fixed_mass"], x_b + tk["fixed_height"])]
         act = tk["active"]
         cols.append(dict(mass=np.where(act, tk["mass"], 0.0), length=tk["length"],
                          x_hinge=x_b + tk["mass_height"] + tk["length"],
