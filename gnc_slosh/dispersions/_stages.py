@@ -237,5 +237,8 @@ def reasons(flags: Flags, n: int) -> np.ndarray:
 
 def join(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Two (n,) arrays of reasons joined element by element (``a`` first, ``"; "``)."""
-    a, b = np.asarray(a, str), np.asarray(b, str)
-    return np.where(a == "", b, np.where(b == "", a, np.char.add(np.char.add(a, "; "), b)))
+    a, b = np.asarray(a, object), np.asarray(b, object)
+    out = np.where(a == "", b, a)
+    both = (a != "") & (b != "")
+    out[both] = a[both] + "; " + b[both]
+    return out.astype(str)
