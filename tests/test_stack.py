@@ -2,7 +2,7 @@
 model, across modes freezing, stacks of any leading shape, signal selection, stacked loops
 against the python-control interconnect, bad input."""
 
-from dataclasses import fields, replace
+from dataclasses import replace
 from pathlib import Path
 
 import control
@@ -68,11 +68,7 @@ def test_select_restricts_signals_in_the_given_order():
 
 def _stack_props(a, b):
     """Two FrozenTimeProperties of equal times stacked along a new leading axis (samples)."""
-    kw = {}
-    for f in fields(FrozenTimeProperties):
-        x, y = getattr(a, f.name), getattr(b, f.name)
-        kw[f.name] = np.stack([x, y]) if isinstance(x, np.ndarray) else x
-    return FrozenTimeProperties(**kw)
+    return FrozenTimeProperties.concat([a.tile(1), b.tile(1)])
 
 
 def test_leading_shape_samples_by_times():
