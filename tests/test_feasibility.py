@@ -76,16 +76,23 @@ def test_initial_notched_places_a_notch_on_the_bending_mode(model):
 
 
 @pytest.mark.filterwarnings("ignore::UserWarning")
-def test_phase1_finds_a_design_that_the_margins_engine_verifies(model):
-    """From notched starts, phase 1 reaches a stabilising design that meets 6 dB / 30 deg and
-    |L| <= -3 dB over the band on its grid (designed with 0.5 dB / 2 deg in hand); the
-    margins engine and python-control confirm it on the exact-delay loop."""
+@pytest.mark.parametrize("omega_n", [0.3, 0.5, 1.0])
+def test_phase1_finds_a_design_that_the_margins_engine_verifies(model, omega_n):
+    """From each notched start on its own, phase 1 reaches a stabilising design that meets
+    6 dB / 30 deg and |L| <= -3 dB over the band on its grid and at the closed-loop resonances
+    (designed to 6.5 dB / 32 deg / -3.5 dB: the tolerance of the verdict is the 0.5 dB / 2 deg
+    held in hand); the margins engine and python-control confirm it on the exact-delay loop.
+
+    The property holds wherever the optimiser lands (a regression of issue 30: from
+    omega_n = 0.5 L-BFGS-B once drove a slosh pole to the imaginary axis between two grid
+    points, worst = 1.05 with abscissa -2e-9; the resonances are now constrained and a stage
+    never ends worse than it began), so it is asserted for several starts, each alone."""
     vehicle, m = model
     blk = attitude_block(2)
     lc = LoopConstraints([m], blk, actuator=ACT, delay=DELAY,
                          region=NicholsRegion(6.5, 6.5, 32.0), gain_bands=((*BAND, -3.5),))
-    starts = [initial_notched(m, [BAND], omega_n=f, omega_lowpass=7.5) for f in (0.5,)]
-    r = minimise_violation(lc, [attitude_design_plant(m, actuator=ACT, delay=DELAY)], starts,
+    start = initial_notched(m, [BAND], omega_n=omega_n, omega_lowpass=7.5)
+    r = minimise_violation(lc, [attitude_design_plant(m, actuator=ACT, delay=DELAY)], [start],
                            bounds=section_bounds(2))
     assert r.stable and r.abscissa < 0 and r.worst <= 0
     verdict, peak = _verdict(vehicle, m, r.theta)
@@ -93,6 +100,14 @@ def test_phase1_finds_a_design_that_the_margins_engine_verifies(model):
     assert verdict.gain_margin_upper_db >= 6.0 and verdict.gain_margin_lower_db <= -6.0
     assert verdict.phase_margin_deg >= 30.0
     assert peak <= -3.0
+
+
+def test_resonance_frequencies_are_the_lightly_damped_closed_loop_poles():
+    """Damped frequencies of the poles with zeta < 0.3 and Im > 0 only (hand-made poles)."""
+    from gnc_slosh.synthesis.feasibility import resonance_frequencies
+    lam = np.array([-0.01 + 4j, -0.01 - 4j, -1.0 + 1j, -1.0 - 1j, -3.0, -0.2 + 10j])
+    assert np.allclose(resonance_frequencies([lam[:4], lam[4:]]), [4.0, 10.0])
+    assert resonance_frequencies([np.array([-1.0, -2.0])]).size == 0
 
 
 def test_phase1_reports_when_no_start_stabilises(model):

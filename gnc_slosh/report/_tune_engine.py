@@ -207,6 +207,12 @@ class TuneResult:
         Verification holds at every time (and, with a dispersion file, its verdict holds).
     stop_reason : str
     elapsed_s : float
+        Wall-clock time of the whole run, s.
+    design_s : float
+        Wall-clock time from the start to the end of the last design, s (what the time limit
+        bounds).
+    verification_s : float
+        Wall-clock time of the last nominal verification, s (it may follow the time limit).
     dispersed : DispersedVerification or None
         The margin goals over the dispersed samples (with a ``[dispersions]`` table and a
         nominal design verified at every time).
@@ -223,6 +229,8 @@ class TuneResult:
     ok: bool
     stop_reason: str
     elapsed_s: float
+    design_s: float = 0.0
+    verification_s: float = 0.0
     dispersed: DispersedVerification | None = None
     dispersed_design: tuple = ()
 
@@ -247,14 +255,25 @@ class _Designer:
                       for b in req.gain_bands]
         self.W_T = complementary_weight(opt.bandwidth, peak=2.0, high_freq=0.5)
         self.disk_alpha = min(max(m.disk_margin, 2.0 / 3.0), 1.9)
+        self.deadline: float | None = None
+        self.finished: float | None = None
 
     def models(self, times):
         st = pitch_plane_models(frozen_time_properties(self.vehicle, np.asarray(times, float)))
         return [st.at(i) for i in range(len(times))]
 
-    def design(self, t, neighbours, theta0, extra=()):
+    def design(self, t, neighbours, theta0, extra=(), deadline=None):
         """(theta, gamma, violation) at ``t`` over it, the midpoints to ``neighbours`` and the
-        ``extra`` models (dispersed vehicles)."""
+        ``extra`` models (dispersed vehicles); past ``deadline`` (a :func:`time.perf_counter`
+        value) every optimiser stops at its next iteration and the best point so far is kept.
+        ``self.finished`` is the :func:`time.perf_counter` value at which it returned."""
+        self.deadline = deadline
+        try:
+            return self._design(t, neighbours, theta0, extra)
+        finally:
+            self.finished = time.perf_counter()
+
+    def _design(self, t, neighbours, theta0, extra):
         req, opt = self.req, self.req.design
         models = self.models([t] + [0.5 * (t + s) for s in neighbours]) + list(extra)
         lc = LoopConstraints(models, self.block, actuator=req.actuator,
@@ -311,6 +330,8 @@ class _Designer:
         a new point between two designs follows the neighbour it suits best), else from the
         cold starts."""
         found = [f for f in (self._phase1(lc, models, [th]) for th in warm) if f.stable]
+        if found and self._late():
+            return min(found, key=lambda f: lc.worst(f.theta))
         if found:
             return min(found, key=lambda f: lc.worst(f.theta))
         return self._phase1(lc, models, cold)
@@ -320,7 +341,10 @@ class _Designer:
         plants = [attitude_design_plant(m, actuator=req.actuator, delay=req.hardware.delay)
                   for m in models]
         bounds = section_bounds(self.sections, req.structure.omega_max, req.structure.zeta_max)
-        return minimise_violation(lc, plants, starts, bounds=bounds)
+        return minimise_violation(lc, plants, starts, bounds=bounds, deadline=self.deadline)
+
+    def _late(self):
+        return self.deadline is not None and time.perf_counter() > self.deadline
 
     def _hinf(self, models, starts, lc, kw):
         """The penalised H-infinity design from the first start that works (None if none)."""
@@ -332,7 +356,8 @@ class _Designer:
             r = None
             for th in starts:
                 try:
-                    r = design_point(models, th, starts=opt.starts, penalty=lc, **kw)
+                    r = design_point(models, th, starts=opt.starts, penalty=lc,
+                                     deadline=self.deadline, **kw)
                     break
                 except SolverError:
                     continue
@@ -340,11 +365,12 @@ class _Designer:
                 return None
             weight = lc.weight
             for _ in range(2):   # exact penalty: raise the factor while a constraint is violated
-                if lc.worst(r.theta) <= 0 and lc.refine(r.theta) == 0:
+                if self._late() or (lc.worst(r.theta) <= 0 and lc.refine(r.theta) == 0):
                     break   # (also between the grid points)
                 lc.weight *= 10.0
                 try:
-                    r = design_point(models, r.theta, starts=1, penalty=lc, **kw)
+                    r = design_point(models, r.theta, starts=1, penalty=lc,
+                                     deadline=self.deadline, **kw)
                 except SolverError:   # keep the last design
                     break
             lc.weight = weight
@@ -431,10 +457,14 @@ def tune(vehicle, req, *, time_limit=None, progress=None) -> TuneResult:
     vehicle : Vehicle
     req : TuneRequirements
     time_limit : float, optional
-        Wall-clock limit, s (default ``req.design.time_limit``); a design started before it
-        runs to its end.
+        Wall-clock limit, s (default ``req.design.time_limit``) of the design: checked inside
+        the optimisers (each BFGS / L-BFGS-B iteration, phase 1, each start), and before each
+        design point; once it has passed, no design point starts and the running one stops at
+        its next iteration with its best point so far.  The verification of what it has then
+        follows (``TuneResult.verification_s`` says how long it took).
     progress : callable, optional
-        ``progress(label)`` called before each design and verification.
+        ``progress(label)`` called before each design point (its time, the number of points
+        and the elapsed time against the limit) and each verification.
 
     Returns
     -------
@@ -442,7 +472,14 @@ def tune(vehicle, req, *, time_limit=None, progress=None) -> TuneResult:
     """
     t_start = time.perf_counter()
     limit = req.design.time_limit if time_limit is None else float(time_limit)
+    deadline = t_start + limit
     say = progress or (lambda label: None)
+
+    def late():
+        return time.perf_counter() > deadline
+
+    def clock():
+        return f"{time.perf_counter() - t_start:.0f} of {limit:g} s"
     traj = np.asarray(vehicle.trajectory.t, float)
     t0, t1 = float(traj[0]), float(traj[-1])
     opt = req.design
@@ -463,9 +500,14 @@ def tune(vehicle, req, *, time_limit=None, progress=None) -> TuneResult:
     history: list[dict] = []
     best, stall, reason = None, 0, ""
     redone: dict[float, int] = {}
+    verification_s = 0.0
     while True:
         final = set(designs) | set(pending)
-        for t in sorted(pending):   # the time limit is checked between verifications
+        cut = False
+        for t in sorted(pending):   # (and the time limit inside each design, via ``deadline``)
+            if late() and designs and min(designs) <= t0 + 1e-9 and max(designs) >= t1 - 1e-9:
+                cut = True   # (the first points are designed, fast once late: they cover the span)
+                break
             nb = _neighbours(final, t)
             # warm starts: the nearest other design, then the one on the other side of ``t``
             near = sorted((s for s in designs if s != t), key=lambda s: abs(s - t))
@@ -475,18 +517,20 @@ def tune(vehicle, req, *, time_limit=None, progress=None) -> TuneResult:
                 f"; {history[-1]['failing']} failing, {history[-1]['binding']} at "
                 f"{history[-1]['binding_time']:g} s")
             if t in designs:   # a design point that fails itself: again, from its neighbours
-                say(f"redesign at t = {t:g} s ({len(designs)} points{last})")
+                say(f"redesign at t = {t:g} s ({len(designs)} points, {clock()}{last})")
                 redone[t] = redone.get(t, 0) + 1
-                again = designer.design(t, nb, warm)
+                again = designer.design(t, nb, warm, deadline=deadline)
                 if again[2] < designs[t][2]:
                     designs[t] = again
                 continue
-            say(f"design at t = {t:g} s ({len(designs) + 1} points{last})")
-            designs[t] = designer.design(t, nb, warm)
+            say(f"design point {len(designs) + 1} at t = {t:g} s ({clock()}{last})")
+            designs[t] = designer.design(t, nb, warm, deadline=deadline)
         pending = []
         ctrl = _controller(req, designs)
-        say(f"verification at {vt.size} times")
+        say(f"verification at {vt.size} times ({clock()})")
+        t_verify = time.perf_counter()
         v = verify(vehicle, ctrl, req, vt)
+        verification_s = time.perf_counter() - t_verify
         score = _score(v)
         history.append(_entry(designs, v, vt, t_start))
         if best is None or score < best[0]:
@@ -500,7 +544,7 @@ def tune(vehicle, req, *, time_limit=None, progress=None) -> TuneResult:
         if not auto:
             reason = "fixed design times: verification fails"
             break
-        if time.perf_counter() - t_start > limit:
+        if cut or t_verify > deadline:
             reason = f"time limit of {limit:g} s reached"
             break
         if len(designs) >= opt.max_points:
@@ -521,18 +565,22 @@ def tune(vehicle, req, *, time_limit=None, progress=None) -> TuneResult:
             break
     score, ctrl, v, designs = best
     dispersed, joined = None, []
-    if spec is not None and score[0] == 0:
+    if spec is not None and score[0] == 0 and late():
+        reason += "; dispersed verification not run: time limit reached"
+    elif spec is not None and score[0] == 0:
         ctrl, v, designs, dispersed, joined, note = _dispersed_rounds(
             vehicle, req, spec, vt, designer, designs, ctrl, v, say,
-            deadline=t_start + limit, history=history, t_start=t_start)
+            deadline=deadline, history=history, t_start=t_start)
         reason += note
     t = np.array(sorted(designs))
-    ok = bool(score[0] == 0 and (dispersed is None or dispersed.met))
+    ok = bool(score[0] == 0 and (spec is None or (dispersed is not None and dispersed.met)))
     return TuneResult(controller=ctrl, verification=v, design_times=t,
                       gammas=np.array([designs[s][1] for s in t]),
                       constraint_violation=np.array([designs[s][2] for s in t]),
                       history=history, ok=ok, stop_reason=reason,
-                      elapsed_s=time.perf_counter() - t_start, dispersed=dispersed,
+                      elapsed_s=time.perf_counter() - t_start,
+                      design_s=(designer.finished or t_start) - t_start,
+                      verification_s=verification_s, dispersed=dispersed,
                       dispersed_design=tuple(joined))
 
 
@@ -591,7 +639,8 @@ def _dispersed_rounds(vehicle, req, spec, vt, designer, designs, ctrl, v, say, *
         for td in sorted({a[2] for a in added}):
             nb = _neighbours(trial, td)
             say(f"design at t = {td:g} s with {len(trial_extra[td])} dispersed vehicle(s)")
-            trial[td] = designer.design(td, nb, designs[td][0], extra=trial_extra[td])
+            trial[td] = designer.design(td, nb, designs[td][0], extra=trial_extra[td],
+                                        deadline=deadline)
         ctrl2 = _controller(req, trial)
         v2 = verify(vehicle, ctrl2, req, vt)
         if np.any(~v2.ok):

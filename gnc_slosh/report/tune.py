@@ -149,7 +149,8 @@ def _markdown(res, vehicle, req) -> str:
     out = [f"# gnc-slosh tune: {req.name} on {vehicle.name}", "",
            f"gnc_slosh {__version__}; vehicle `{vehicle.source}`; {len(s)} verification times "
            f"{s.times[0]:g}-{s.times[-1]:g} s; loop broken at delta_tvc; run time "
-           f"{res.elapsed_s:.0f} s; stop: {res.stop_reason}.", "",
+           f"{res.elapsed_s:.0f} s (design {res.design_s:.0f} s, final verification "
+           f"{res.verification_s:.1f} s); stop: {res.stop_reason}.", "",
            "**Verdict: " + _verdict(res, n_bad, len(s), _where(req)) + "**", "",
            f"Binding requirement: **{name}** at t = {s.times[k]:g} s: "
            f"{deficit_text(name, amount)}.", ""]

@@ -28,6 +28,7 @@ that destabilises any plant is rejected (the line search backtracks).
 from __future__ import annotations
 
 from collections.abc import Sequence
+import time
 from dataclasses import dataclass
 
 import control
@@ -41,10 +42,12 @@ from ._plant import lower_lft, partition
 from .loopshape import LoopConstraints
 from .tunable import Block
 
-__all__ = ["FeasibilityResult", "minimise_violation", "spectral_abscissa", "closed_loop_norm"]
+__all__ = ["FeasibilityResult", "minimise_violation", "spectral_abscissa", "closed_loop_poles",
+           "resonance_frequencies", "closed_loop_norm"]
 
 _SHARPNESS = (10.0, 40.0, 150.0)
 _REJECT = 1e6
+_ZETA_RESONANCE = 0.3
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,8 +75,8 @@ class FeasibilityResult(ArrayEq):
     start: int
 
 
-def spectral_abscissa(parts: Sequence, block: Block, theta: np.ndarray) -> float:
-    """Largest real part of the closed-loop poles of every plant closed by ``block(theta)``.
+def closed_loop_poles(parts: Sequence, block: Block, theta: np.ndarray) -> list | None:
+    """Closed-loop poles of every plant closed by ``block(theta)``.
 
     Parameters
     ----------
@@ -85,28 +88,94 @@ def spectral_abscissa(parts: Sequence, block: Block, theta: np.ndarray) -> float
 
     Returns
     -------
-    float
-        1/s; ``inf`` when the block's matrices are not finite or the loop is not well posed.
+    list of ndarray or None
+        The eigenvalues of each closed-loop state matrix, 1/s; None when the block's matrices
+        are not finite or a loop is not well posed.
+
+    Notes
+    -----
+    The closed loop is the lower LFT of each plant with the block (Zhou, Doyle & Glover 1996,
+    Sec. 10.1).
     """
     with np.errstate(over="ignore", invalid="ignore"):
         mats = block.matrices(theta)
     if not all(np.all(np.isfinite(M)) for M in mats):
-        return np.inf
-    worst = -np.inf
+        return None
+    out = []
     for p in parts:
         try:
             Acl = lower_lft(p, *mats)[0]
         except SolverError:   # not well posed: no closed loop
-            return np.inf
-        worst = max(worst, float(np.max(np.linalg.eigvals(Acl).real)))
-    return worst
+            return None
+        out.append(np.linalg.eigvals(Acl))
+    return out
+
+
+def spectral_abscissa(parts: Sequence, block: Block, theta: np.ndarray) -> float:
+    """Largest real part of the closed-loop poles of every plant closed by ``block(theta)``.
+
+    Parameters
+    ----------
+    parts : sequence of Partition
+        As in :func:`closed_loop_poles`.
+    block : tunable.Block
+        The controller structure.
+    theta : ndarray
+        Its parameters.
+
+    Returns
+    -------
+    float
+        1/s; ``inf`` when the block's matrices are not finite or the loop is not well posed.
+
+    Notes
+    -----
+    :math:`\\alpha = \\max_i \\max \\mathrm{Re}\\,\\lambda(A_{cl,i})` over the poles of
+    :func:`closed_loop_poles`.
+    """
+    poles = closed_loop_poles(parts, block, theta)
+    if poles is None:
+        return np.inf
+    return max(float(np.max(lam.real)) for lam in poles)
+
+
+def resonance_frequencies(poles: Sequence[np.ndarray], *, zeta_max: float = _ZETA_RESONANCE
+                          ) -> np.ndarray:
+    r"""Damped frequencies of the lightly damped closed-loop poles, rad/s, ascending.
+
+    Parameters
+    ----------
+    poles : sequence of ndarray
+        Closed-loop poles (:func:`closed_loop_poles`), 1/s.
+    zeta_max : float
+        Damping ratio below which a pole counts as lightly damped.
+
+    Returns
+    -------
+    ndarray
+        :math:`\omega_d = |\mathrm{Im}\,\lambda|` of every pole with
+        :math:`\mathrm{Im}\,\lambda > 0` and :math:`\zeta < \zeta_{max}`.
+
+    Notes
+    -----
+    At a closed-loop pole :math:`\lambda = -\sigma + j\omega_d`, :math:`1 + L(\lambda) = 0`,
+    so :math:`L(j\omega_d) = -1 - L'(\lambda)\,\sigma + O(\sigma^2)`: as
+    :math:`\sigma \to 0` the loop passes within :math:`O(\sigma)` of the critical point at
+    :math:`\omega_d`, over a band of width :math:`O(\sigma)` that a fixed grid misses.
+    """
+    lam = np.concatenate([np.asarray(p).ravel() for p in poles]) if len(poles) else np.zeros(0)
+    wn = np.abs(lam)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        zeta = -lam.real / wn
+    return np.unique(lam.imag[(lam.imag > 0) & (zeta < zeta_max)])
 
 
 def minimise_violation(constraints: LoopConstraints, plants: Sequence[control.StateSpace],
                        starts: Sequence[np.ndarray], *, nmeas: int = 2, ncon: int = 1,
                        bounds: tuple[np.ndarray, np.ndarray] | None = None,
                        max_iter: int = 300, sharpness: Sequence[float] = _SHARPNESS,
-                       refine: int = 4, stop_at: float | None = 0.0) -> FeasibilityResult:
+                       refine: int = 4, stop_at: float | None = 0.0,
+                       deadline: float | None = None) -> FeasibilityResult:
     """Phase 1: minimise the largest loop-constraint violation over stabilising parameters.
 
     Parameters
@@ -134,6 +203,10 @@ def minimise_violation(constraints: LoopConstraints, plants: Sequence[control.St
     stop_at : float or None
         Stop at the first start whose result has :math:`\\max_i v_i \\le` ``stop_at``
         (None: try every start).
+    deadline : float, optional
+        A :func:`time.perf_counter` value: once it has passed, L-BFGS-B stops at its next
+        iteration (its callback), no further stage, exchange round or start begins, and the
+        best point so far is returned.
 
     Returns
     -------
@@ -147,9 +220,15 @@ def minimise_violation(constraints: LoopConstraints, plants: Sequence[control.St
     Notes
     -----
     Minimises :math:`s_\\beta(\\theta)` of the module docstring (Boyd & Vandenberghe 2004,
-    Sec. 11.4.1, phase I by the maximum infeasibility) with a stability barrier; each start
-    ends at its last stable stage-end point, and the result is the start whose end point has
-    the smallest exact :math:`\\max_i v_i` on the (refined) grid.
+    Sec. 11.4.1, phase I by the maximum infeasibility) with a stability barrier.  The
+    constraints are evaluated on the grid and also at the damped frequency of every lightly
+    damped closed-loop pole (:func:`resonance_frequencies`): a pole driven towards the
+    imaginary axis takes the loop through the critical point over a band narrower than any
+    fixed grid spacing, and is seen there instead (its violation tends to that of the critical
+    point; the resonance is close to the local maximiser in frequency, where by Danskin's
+    theorem the gradient in :math:`\\theta` is that of the local maximum).  A stage's end point replaces the current point only when its largest violation
+    (grid and resonances) is not larger, so no start ends worse than it began; the result is
+    the start whose end point has the smallest such violation on the (refined) grid.
     """
     block = constraints.block
     starts = [np.asarray(s, float).ravel() for s in starts]
@@ -167,13 +246,38 @@ def minimise_violation(constraints: LoopConstraints, plants: Sequence[control.St
     else:
         box = None
 
-    def stable(th):
-        return spectral_abscissa(parts, block, th) < 0.0
+    lo_w, hi_w = float(constraints.omega[0]), float(constraints.omega[-1])
+
+    def resonant(th):
+        """The constraints at the closed-loop resonances (None: ``th`` does not stabilise)."""
+        poles = closed_loop_poles(parts, block, th)
+        if poles is None or max(float(np.max(lam.real)) for lam in poles) >= 0.0:
+            return None
+        w = resonance_frequencies(poles)
+        return constraints.at(w[(w >= lo_w) & (w <= hi_w)])
+
+    def exact(th):
+        """Largest violation on the grid and at the closed-loop resonances (inf: unstable)."""
+        at = resonant(th)
+        return np.inf if at is None else max(constraints.worst(th), at.worst(th))
+
+    def late() -> bool:
+        return deadline is not None and time.perf_counter() > deadline
+
+    def callback(intermediate_result):
+        if late():
+            raise StopIteration   # (scipy >= 1.11: minimize returns the current iterate)
 
     def solve(th, stages):
         for beta in stages:
+            if late():
+                break
             def fun(x, beta=beta):
                 v, dv = constraints.violations(x, derivative=True)
+                at = resonant(x)
+                if at is not None and at.omega.size:
+                    v2, dv2 = at.violations(x, derivative=True)
+                    v, dv = np.concatenate([v, v2]), np.concatenate([dv, dv2], axis=1)
                 if v.size == 0:
                     return 0.0, np.zeros(x.size)
                 finite = np.isfinite(v)
@@ -182,28 +286,30 @@ def minimise_violation(constraints: LoopConstraints, plants: Sequence[control.St
                 e = np.exp(beta * (v - m))
                 val = m + np.log(e.sum()) / beta
                 grad = np.where(finite[None], np.nan_to_num(np.real(dv)), 0.0) @ e / e.sum()
-                if not stable(x):
+                if at is None:
                     return _REJECT, grad
                 return val, grad
             r = minimize(fun, th, jac=True, method="L-BFGS-B", bounds=box,
-                         options={"maxiter": max_iter})
-            if stable(r.x):
+                         options={"maxiter": max_iter}, callback=callback)
+            if exact(r.x) <= exact(th):   # (monotone: a stage never makes the start worse)
                 th = r.x
         return th
 
     best = None
     for k, th in enumerate(starts):
-        if not stable(th):
+        if best is not None and late():
+            break
+        if resonant(th) is None:
             continue
-        if not (stop_at is not None and constraints.worst(th) <= stop_at
+        if not (stop_at is not None and exact(th) <= stop_at
                 and constraints.refine(th) == 0):   # (a feasible start is taken as it is)
             th = solve(th, sharpness)
         for _ in range(refine):   # exchange: violations between grid points join the grid
-            if constraints.worst(th) > 0 or constraints.refine(th) == 0:
+            if late() or exact(th) > 0 or constraints.refine(th) == 0:
                 break
             th = solve(th, sharpness[-1:])
-        w = constraints.worst(th)   # both on the current (possibly refined) grid
-        if best is None or w < constraints.worst(best[1]):
+        w = exact(th)   # on the current (possibly refined) grid and the resonances
+        if best is None or w < exact(best[1]):
             best = (w, th.copy(), k)
         if stop_at is not None and w <= stop_at:
             break
@@ -214,8 +320,7 @@ def minimise_violation(constraints: LoopConstraints, plants: Sequence[control.St
                                  stable=False, start=0)
     _, th, k = best
     a = spectral_abscissa(parts, block, th)
-    return FeasibilityResult(theta=th, worst=constraints.worst(th), abscissa=a,
-                             stable=bool(a < 0), start=k)
+    return FeasibilityResult(theta=th, worst=exact(th), abscissa=a, stable=bool(a < 0), start=k)
 
 
 def closed_loop_norm(plants: Sequence[control.StateSpace], block: Block, theta: np.ndarray, *,

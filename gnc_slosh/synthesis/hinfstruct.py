@@ -336,7 +336,8 @@ def hinfstruct(P: control.StateSpace | Sequence[control.StateSpace], block: Bloc
                init_scale: float = 1.0, max_iter: int = 400, ftol: float = 1e-9,
                stability_margin: float = 1e-7,
                theta_bound: float | tuple[ArrayLike, ArrayLike] | None = None,
-               penalty: Callable | None = None) -> HinfStructResult:
+               penalty: Callable | None = None,
+               deadline: float | None = None) -> HinfStructResult:
     r"""Structured H-infinity synthesis: tune ``block`` to minimise the worst-case norm.
 
     Parameters
@@ -376,6 +377,10 @@ def hinfstruct(P: control.StateSpace | Sequence[control.StateSpace], block: Bloc
         constraints added to the objective of stabilising points (e.g.
         :class:`gnc_slosh.synthesis.loopshape.LoopConstraints`); ``start_gammas`` then hold
         the penalised objective, ``gamma`` stays the verified norm.
+    deadline : float, optional
+        A :func:`time.perf_counter` value: once it has passed, every BFGS run stops at its next
+        iteration and no further start begins; the best design so far is verified and returned
+        (a time limit checked inside the optimiser, not only between designs).
 
     Returns
     -------
@@ -467,15 +472,20 @@ def hinfstruct(P: control.StateSpace | Sequence[control.StateSpace], block: Bloc
     target = -max(10.0 * stability_margin, 1e-3)
     best = (np.inf, None)
     start_gammas = np.full(starts, np.inf)
+    def late() -> bool:
+        return deadline is not None and time.perf_counter() > deadline
+
     for s, x in enumerate(x_starts):
+        if best[1] is not None and late():
+            break
         aug.hints = [None] * len(parts)
         alpha, _ = aug.abscissa(x)
         if alpha >= target:
             x, alpha = _bfgs(f_alpha, x, max_iter=max_iter, ftol=0.0,
-                             stop=lambda f: f < target)
+                             stop=lambda f: f < target or late())
             if not alpha < -stability_margin:
                 continue
-        x, f = _bfgs(f_hinf, x, max_iter=max_iter, ftol=ftol)
+        x, f = _bfgs(f_hinf, x, max_iter=max_iter, ftol=ftol, stop=lambda f: late())
         start_gammas[s] = f
         if f < best[0]:
             best = (f, x)
@@ -513,7 +523,7 @@ def hinfstruct(P: control.StateSpace | Sequence[control.StateSpace], block: Bloc
                 r = hinfstruct(P, block, nmeas, ncon, starts=starts, seed=seed, theta0=theta0,
                                init_scale=init_scale, max_iter=max_iter, ftol=ftol,
                                stability_margin=stability_margin, theta_bound=limit,
-                               penalty=penalty)
+                               penalty=penalty, deadline=deadline)
             fast_r, scale_r = _fastest(parts, block.matrices(r.theta)[0])
             if not fast_r <= UNBOUNDED_RATIO * scale_r:
                 # bounded parameters, still unbounded poles: no implementable design

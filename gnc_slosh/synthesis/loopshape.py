@@ -177,6 +177,22 @@ class LoopConstraints:
         self._G = self._response(omega)
         self._masks = self._build_masks()
 
+    def at(self, omega: np.ndarray) -> "LoopConstraints":
+        """The same constraints on another frequency grid (a copy; ``self`` is unchanged).
+
+        Parameters
+        ----------
+        omega : ndarray
+            Frequencies, rad/s, ascending.
+
+        Returns
+        -------
+        LoopConstraints
+        """
+        out = copy.copy(self)
+        out._set_grid(np.asarray(omega, float).ravel())
+        return out
+
     def refine(self, theta: np.ndarray, *, n_base: int = 4000, n_cluster: int = 200) -> int:
         r"""Add to the grid the frequencies where a constraint is violated between grid points.
 
@@ -216,9 +232,7 @@ class LoopConstraints:
             parts.append(wd * (1.0 + z * np.concatenate([-u[::-1], [0.0], u])))
         w = np.unique(np.concatenate(parts))
         w = w[(w >= lo) & (w <= hi)]
-        check = copy.copy(self)
-        check._set_grid(w)
-        v = check.pointwise(theta)
+        v = self.at(w).pointwise(theta)
         # local maxima (np.roll wraps the two ends round; they are grid points already)
         bad = (v > 0) & (v >= np.roll(v, 1)) & (v >= np.roll(v, -1))
         new = np.setdiff1d(w[bad], self.omega)

@@ -480,7 +480,8 @@ def design_point(models: list, theta0: np.ndarray, *,
                  W_T: control.StateSpace | None = None, starts: int = 3, seed: int = 0,
                  max_iter: int = 300, sections: int = 2, omega_max: float = 400.0,
                  zeta_max: float = 20.0, pole_max: float = 800.0,
-                 penalty: Callable | None = None) -> HinfStructResult:
+                 penalty: Callable | None = None,
+                 deadline: float | None = None) -> HinfStructResult:
     """One structured H-infinity design over ``models`` (a breakpoint and its neighbours).
 
     Parameters
@@ -507,6 +508,8 @@ def design_point(models: list, theta0: np.ndarray, *,
         Extra constraints, ``penalty(theta) -> (value, gradient)`` (e.g.
         :class:`gnc_slosh.synthesis.loopshape.LoopConstraints`), passed to
         :func:`hinfstruct`.
+    deadline : float, optional
+        A :func:`time.perf_counter` value, passed to both :func:`hinfstruct` runs.
 
     Returns
     -------
@@ -520,12 +523,13 @@ def design_point(models: list, theta0: np.ndarray, *,
                                     W_S=W_S, W_T=W_T) for m in models]
     r: HinfStructResult = hinfstruct(plants, blk, nmeas=2, ncon=1, starts=starts, seed=seed,
                                      theta0=np.clip(theta0, lo, hi), max_iter=max_iter,
-                                     init_scale=0.3, penalty=penalty)
+                                     init_scale=0.3, penalty=penalty, deadline=deadline)
     # the unconstrained optimum may place a section pole far beyond any sampling rate:
     # cap the fast real pole (keeping the slow one) and re-optimise inside the bounds
     return hinfstruct(plants, blk, nmeas=2, ncon=1, starts=1,
                       theta0=np.clip(_cap_fast_poles(r.theta, pole_max), lo, hi),
-                      max_iter=max_iter, theta_bound=(lo, hi), penalty=penalty)
+                      max_iter=max_iter, theta_bound=(lo, hi), penalty=penalty,
+                      deadline=deadline)
 
 
 def design_schedule(vehicle: Vehicle, times: ArrayLike, *, actuator: Servo = (None, None),
