@@ -315,7 +315,7 @@ def test_refinement_adds_the_worst_time_of_each_failing_run():
     """Failing times 1-7 and 9 with design points 0, 5, 10: the runs are {1, 2, 3, 4} (worst
     2), {5, 6, 7} (cut at the design point 5, which is skipped although it scores worst: 6)
     and {9} (cut by the gap); the worst run first, at most ``batch``."""
-    from gnc_slosh.report._tune_engine import _refinement_times
+    from gnc_slosh.tuning.designer import refinement_times as _refinement_times
     traj = np.arange(11.0)
     ok = np.ones(11, bool)
     ok[[1, 2, 3, 4, 5, 6, 7, 9]] = False
@@ -392,7 +392,7 @@ def test_bundled_expendable_tuned_controller_is_verified(tmp_path):
     from gnc_slosh.description.bundled import bundled_path
     from gnc_slosh.models.stack import pitch_plane_models
     from gnc_slosh.properties import frozen_time_properties
-    from gnc_slosh.report._tune_engine import _verification_times, verify
+    from gnc_slosh.tuning.verify import verification_times as _verification_times, verify
     assert main(["margins", "expendable", "--controller", "expendable_tuned_controller",
                  "--out", str(tmp_path / "m"), "--quiet"]) == 0
     vehicle = load_vehicle(bundled_path("expendable", "vehicle"))
@@ -413,7 +413,7 @@ def test_bundled_expendable_tuned_controller_is_verified(tmp_path):
 
 
 def test_verification_times_include_the_trajectory_and_the_step_grid():
-    from gnc_slosh.report._tune_engine import _verification_times
+    from gnc_slosh.tuning.verify import verification_times as _verification_times
     traj = np.array([0.0, 0.7, 2.0])
     assert np.array_equal(_verification_times(traj, 0.0), traj)
     assert np.allclose(_verification_times(traj, 0.5), [0.0, 0.5, 0.7, 1.0, 1.5, 2.0])

@@ -59,12 +59,12 @@ def test_tune_with_a_tiny_time_limit_stops_after_the_first_points(tmp_path):
     trajectory) are designed, no refinement point starts, the verification of that schedule
     follows, the stop reason is the time limit, the design time is within the issue's bound
     (limit + max(10 %, 15 s)), and the report states how long the final verification took."""
-    from gnc_slosh.report._tune_engine import tune
+    from gnc_slosh.tuning import StopReason, tune
     req = load_requirements(_req(tmp_path, gm=20, pm=80))   # infeasible: refinement would run
     vehicle = load_vehicle(tmp_path / "tiny.toml")
     labels = []
     res = tune(vehicle, req, time_limit=1e-3, progress=labels.append)
-    assert res.stop_reason == "time limit of 0.001 s reached"
+    assert res.stop is StopReason.TIME_LIMIT and res.stop_reason == "time limit of 0.001 s reached"
     assert res.design_times.tolist() == [0.0, 20.0] and len(res.history) == 1
     assert res.design_s <= 1e-3 + 15.0 and 0 < res.verification_s <= res.elapsed_s
     # progress per design point: numbered, with its time and the clock against the limit

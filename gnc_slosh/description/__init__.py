@@ -2,6 +2,7 @@
 
 from .controller import (Actuator, Controller, FilterSection, GainSchedule, Requirements,
                          load_controller)
+from .controller_writer import dump_controller
 from .trajectory import Trajectory, load_trajectory
 from .vehicle import (Aero, BendingTable, Engine, Fins, PROPELLANT_VISCOSITY, Provenance,
                       Structure, Tank, Vehicle, load_vehicle)
@@ -9,4 +10,4 @@ from .vehicle import (Aero, BendingTable, Engine, Fins, PROPELLANT_VISCOSITY, Pr
 __all__ = ["Trajectory", "load_trajectory", "Vehicle", "load_vehicle", "Structure", "Tank",
            "Engine", "Fins", "Aero", "BendingTable", "Provenance", "PROPELLANT_VISCOSITY",
            "Controller", "load_controller", "GainSchedule", "FilterSection", "Actuator",
-           "Requirements"]
+           "Requirements", "dump_controller"]

@@ -6,7 +6,7 @@ a structured, gain-scheduled attitude controller for the requirements file
 trajectory time with the margins engine of ``gnc-slosh margins`` and, with ``times =
 "auto"``, adds the worst time of each run of failing times as a design point until the
 verification holds, the time limit or ``max_points`` is reached
-(:mod:`gnc_slosh.report._tune_engine`).  It writes
+(:func:`gnc_slosh.tuning.tune`; this module only renders and writes).  It writes
 
 * ``DIR/controller.toml``: the best controller found, read unchanged by ``gnc-slosh margins``;
 * ``DIR/report.md``: requirements, design points, achieved margins at every trajectory time,
@@ -29,66 +29,14 @@ import numpy as np
 from .. import __version__
 from ..description import load_vehicle
 from ..description.bundled import resolve
-from ..description import Controller, Vehicle
+from ..description import Vehicle, dump_controller
 from ..description.requirements import TuneRequirements, load_requirements
 from ..errors import InputError
 from ._atomic import ReportFiles
 from ._progress import Progress
-from ._tune_engine import SCALES, UNITS, TuneResult, deficit_text, tune
+from ..tuning import SCALES, UNITS, TuneResult, deficit_text, tune
 
-__all__ = ["register", "controller_toml", "write_tune_report"]
-
-
-def _toml_value(v) -> str:
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, (list, tuple, np.ndarray)):
-        return "[" + ", ".join(_toml_value(x) for x in np.asarray(v).tolist()) + "]"
-    if isinstance(v, (bool, np.bool_)):
-        return "true" if v else "false"
-    return repr(float(v))
-
-
-def controller_toml(ctrl: Controller, header: tuple | list = ()) -> str:
-    """A controller file (:mod:`gnc_slosh.description.controller` format) of ``ctrl``.
-
-    Parameters
-    ----------
-    ctrl : Controller
-        Gains, sections, actuator, delay and requirements are written.
-    header : sequence of str
-        Lines written as comments at the top.
-
-    Returns
-    -------
-    str
-        The TOML text.
-    """
-    g, r = ctrl.gains, ctrl.requirements
-    out = [f"# {h}" for h in header]
-    out += [f"name = {_toml_value(ctrl.name)}", f"delay = {_toml_value(ctrl.delay)}", "",
-            "[provenance]"]
-    out += [f"{k} = {_toml_value(str(v))}" for k, v in ctrl.provenance.items()]
-    out += ["", "[gains]", f"time = {_toml_value(g.time)}",
-            f"attitude = {_toml_value(g.attitude)}", f"rate = {_toml_value(g.rate)}", ""]
-    for f in ctrl.filters:
-        out += ["[[filters]]", f'kind = "{f.kind}"']
-        if f.time is not None:
-            out.append(f"time = {_toml_value(f.time)}")
-        out += [f"omega_zero = {_toml_value(f.omega_zero)}",
-                f"zeta_zero = {_toml_value(f.zeta_zero)}",
-                f"omega_pole = {_toml_value(f.omega_pole)}",
-                f"zeta_pole = {_toml_value(f.zeta_pole)}", ""]
-    if ctrl.actuator is not None:
-        out += ["[actuator]", f"omega = {_toml_value(ctrl.actuator.omega)}"]
-        out.append(f"damping_ratio = {_toml_value(ctrl.actuator.damping_ratio)}"
-                   if ctrl.actuator.damping_ratio is not None else "order = 1")
-        out.append("")
-    out += ["[requirements]", f"gain_margin_db = {_toml_value(r.gain_margin_db)}",
-            f"phase_margin_deg = {_toml_value(r.phase_margin_deg)}",
-            f"delay_margin = {_toml_value(r.delay_margin)}",
-            f"disk_margin = {_toml_value(r.disk_margin)}", ""]
-    return "\n".join(out)
+__all__ = ["register", "write_tune_report"]
 
 
 def _f(x, fmt=".3g"):
@@ -166,13 +114,12 @@ def _markdown(res, vehicle, req) -> str:
             "| # | design points | failing times | binding | at t [s] | deficit |",
             "|---|---|---|---|---|---|"]
     for i, h in enumerate(res.history):
-        if "dispersed_failing" in h:
-            out.append(f"| {i + 1} | {len(h['design_times'])} | 0 | dispersed: "
-                       f"{h['dispersed_failing']} of {h['dispersed_samples']} samples fail "
-                       "| - | - |")
+        if h.is_dispersed:
+            out.append(f"| {i + 1} | {len(h.design_times)} | 0 | dispersed: "
+                       f"{h.dispersed_failing} of {h.dispersed_samples} samples fail | - | - |")
             continue
-        out.append(f"| {i + 1} | {len(h['design_times'])} | {h['failing']} | {h['binding']} | "
-                   f"{h['binding_time']:g} | {_f(h['deficit'])} |")
+        out.append(f"| {i + 1} | {len(h.design_times)} | {h.failing} | {h.binding} | "
+                   f"{h.binding_time:g} | {_f(h.deficit)} |")
     out += _dispersed_md(res, req)
     out += ["", "## Failures", ""]
     if not np.any(~v.ok):
@@ -252,7 +199,7 @@ def write_tune_report(res: TuneResult, vehicle: Vehicle, req: TuneRequirements,
     Parameters
     ----------
     res : TuneResult
-        From :func:`gnc_slosh.report._tune_engine.tune`.
+        From :func:`gnc_slosh.tuning.tune`.
     vehicle : Vehicle
     req : TuneRequirements
     out_dir : str or pathlib.Path
@@ -272,7 +219,7 @@ def write_tune_report(res: TuneResult, vehicle: Vehicle, req: TuneRequirements,
               f"design times (s): {res.design_times.tolist()}",
               f"design-point gammas: {np.round(res.gammas, 4).tolist()}"]
     with ReportFiles(out_dir) as files:
-        files.write_text("controller.toml", controller_toml(res.controller, header))
+        files.write_text("controller.toml", dump_controller(res.controller, header=header))
         files.write_text("report.md", _markdown(res, vehicle, req))
         cols = _columns(res)
         with files.open("verification.csv", newline="") as fh:

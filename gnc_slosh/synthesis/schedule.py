@@ -67,7 +67,8 @@ Servo = tuple[float | None, float | None]
 
 __all__ = ["attitude_design_plant", "attitude_block", "initial_pd", "initial_notched",
            "design_point", "section_bounds", "ScheduledDesign", "design_schedule",
-           "scheduled_controller"]
+           "scheduled_controller", "default_t_weight", "design_model_times",
+           "schedule_neighbours"]
 
 #: Measurements of the attitude loop.
 SENSORS = (cv.THETA_IMU, cv.THETA_DOT_IMU)
@@ -474,6 +475,73 @@ def section_bounds(sections: int, omega_max: float = 400.0,
     return lo, hi
 
 
+def default_t_weight(bandwidth: float = 8.0) -> control.StateSpace:
+    """The default complementary-sensitivity weight of a design point.
+
+    Parameters
+    ----------
+    bandwidth : float
+        Crossover of the weight, rad/s.
+
+    Returns
+    -------
+    control.StateSpace
+        :func:`~gnc_slosh.synthesis.weights.complementary_weight` with peak 2 and high-frequency
+        gain 0.5.
+
+    Notes
+    -----
+    The one rule of :func:`design_schedule` (``bandwidth = 8``) and of ``gnc-slosh tune``
+    (``design.bandwidth``); the weight itself is Skogestad & Postlethwaite 2005, Sec. 3.4.6.
+    """
+    return complementary_weight(bandwidth, peak=2.0, high_freq=0.5)
+
+
+def schedule_neighbours(times, t: float) -> list[float]:
+    """The design times next to ``t`` in ``times`` (one each side, where there is one).
+
+    Parameters
+    ----------
+    times : iterable of float
+        Design times, s (``t`` among them).
+    t : float
+        The design time, s.
+
+    Returns
+    -------
+    list of float
+        The previous and the next design time, ascending.
+    """
+    ordered = sorted(times)
+    i = ordered.index(t)
+    return ordered[max(i - 1, 0):i] + ordered[i + 1:i + 2]
+
+
+def design_model_times(t: float, neighbours) -> list[float]:
+    """Times of the models one design point is designed for: the point, then halfway to each
+    neighbour.
+
+    Parameters
+    ----------
+    t : float
+        The design time, s.
+    neighbours : iterable of float
+        Its neighbouring design times (:func:`schedule_neighbours`), s.
+
+    Returns
+    -------
+    list of float
+        ``[t, (t + s_1) / 2, ...]``, s.
+
+    Notes
+    -----
+    The midpoints are where the linear interpolation of the schedule is furthest from both
+    designs (the robustness of the interpolation, as in the gain scheduling of Rugh &
+    Shamma 2000, Automatica 36(10), Sec. 4).
+    """
+    return [float(t)] + [0.5 * (float(t) + float(s)) for s in neighbours]
+
+
 def design_point(models: list, theta0: np.ndarray, *,
                  actuator: tuple[float | None, float | None] = (None, None), delay: float = 0.0,
                  disk_alpha: float = 2.0 / 3.0, W_S: control.StateSpace | None = None,
@@ -577,21 +645,15 @@ def design_schedule(vehicle: Vehicle, times: ArrayLike, *, actuator: Servo = (No
     if t.size < 1 or np.any(np.diff(t) <= 0):
         raise InputError("design_schedule", "times", t.tolist(), "must be increasing")
     W_S = None if W_S is False else W_S
-    W_T = complementary_weight(8.0, peak=2.0, high_freq=0.5) if W_T is None else \
-        (None if W_T is False else W_T)
+    W_T = default_t_weight() if W_T is None else (None if W_T is False else W_T)
     # every design plant's model from one stacked model: breakpoint k, then (with
     # neighbours) the points halfway to the previous and the next breakpoint
-    pts = [[k] for k in range(t.size)]
-    extra: list[float] = []
-    if neighbours:
-        for k in range(t.size):
-            if k > 0:
-                pts[k].append(t.size + len(extra))
-                extra.append(0.5 * (t[k - 1] + t[k]))
-            if k + 1 < t.size:
-                pts[k].append(t.size + len(extra))
-                extra.append(0.5 * (t[k] + t[k + 1]))
-    stack = pitch_plane_models(frozen_time_properties(vehicle, np.concatenate([t, extra])))
+    model_times = [design_model_times(tk, schedule_neighbours(t.tolist(), tk) if neighbours
+                                      else []) for tk in t.tolist()]
+    flat = np.concatenate([np.asarray(m, float) for m in model_times])
+    starts_at = np.cumsum([0] + [len(m) for m in model_times])
+    pts = [list(range(a, b)) for a, b in zip(starts_at[:-1], starts_at[1:])]
+    stack = pitch_plane_models(frozen_time_properties(vehicle, flat))
     thetas, gammas, results = [], [], []
     theta0 = None
     for k in range(t.size):

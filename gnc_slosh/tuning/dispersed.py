@@ -31,7 +31,7 @@ from ..dispersions import Context, DispersionResult, met_with, run_dispersions
 from ..dispersions.perturb import flatten, perturbed_properties
 from ..dispersions.spec import DispersionSpec
 from ..models.stack import pitch_plane_models
-from ._tune_engine import SCALES, margin_deficits
+from .deficits import SCALES, margin_deficits
 
 __all__ = ["DispersedVerification", "verify_dispersed", "sample_model"]
 
@@ -69,8 +69,18 @@ class DispersedVerification:
     met: bool
 
     def worst(self, count: int) -> list[tuple[int, int]]:
-        """``(sample, time index)`` of up to ``count`` failing samples, the largest scaled
-        deficit first, each at its worst time."""
+        """The worst failing samples, each at its worst time.
+
+        Parameters
+        ----------
+        count : int
+            At most this many.
+
+        Returns
+        -------
+        list of (int, int)
+            ``(sample, time index)``, the largest scaled deficit first.
+        """
         score = np.where(self.failing, np.nanmax(np.nan_to_num(self.normalised, nan=-np.inf),
                                                  axis=1), -np.inf)
         order = [int(s) for s in np.argsort(-score, kind="stable") if self.failing[s]]
@@ -114,8 +124,20 @@ def verify_dispersed(vehicle, ctrl, req, spec: DispersionSpec) -> DispersedVerif
 
 
 def sample_model(ctx: Context, values: np.ndarray, k: int):
-    """Pitch-plane model (``control.StateSpace``) of the dispersed vehicle ``values`` (one
-    sample, the columns of ``ctx.spec.names``) at time index ``k`` of the context
-    (:func:`gnc_slosh.dispersions.make_context`)."""
+    """Pitch-plane model of one dispersed vehicle at one time.
+
+    Parameters
+    ----------
+    ctx : Context
+        The dispersion context (:func:`gnc_slosh.dispersions.make_context`).
+    values : ndarray
+        One sample, the columns of ``ctx.spec.names``.
+    k : int
+        Time index of the context.
+
+    Returns
+    -------
+    control.StateSpace
+    """
     props, _ = perturbed_properties(ctx.bound, ctx.vehicle, ctx.props, np.atleast_2d(values))
     return pitch_plane_models(flatten(props)).at(int(k))

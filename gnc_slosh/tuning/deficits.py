@@ -1,0 +1,100 @@
+r"""Requirement deficits (pure numpy): by how much each margin goal is missed, signed.
+
+A deficit is ``goal - achieved`` in the requirement's own unit (:data:`UNITS`): <= 0 met,
+> 0 missed, ``inf`` where the closed loop is unstable or the margin undefined (the rule
+"undefined is a failure").  :data:`SCALES` makes deficits of different requirements
+comparable: the binding requirement is the largest scaled deficit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["SCALES", "UNITS", "margin_deficits", "deficit_text"]
+
+#: Scales that make the deficits of different requirements comparable (what "1" means).
+SCALES = {"stability": 1.0, "gain_margin_upper": 6.0, "gain_margin_lower": 6.0,
+          "phase_margin": 30.0, "disk_margin": 0.1, "delay_margin": 0.01,
+          "crossover": 0.3, "gain_band": 6.0}
+#: Units of the deficits, for the report.
+UNITS = {"stability": "", "gain_margin_upper": "dB", "gain_margin_lower": "dB",
+         "phase_margin": "deg", "disk_margin": "", "delay_margin": "s",
+         "crossover": "decades", "gain_band": "dB"}
+
+
+def _masked(defined, x):
+    """``x`` where the margins are defined (NaN counted as missed), ``inf`` elsewhere."""
+    return np.where(defined, np.nan_to_num(x, nan=np.inf, neginf=-1e300), np.inf)
+
+
+def margin_deficits(goals, stable, gm_upper_db, gm_lower_db, pm_deg, disk, delay) -> dict:
+    """Deficits of the margin goals for margins of any common shape.
+
+    Parameters
+    ----------
+    goals : MarginGoals
+        The goals (:class:`~gnc_slosh.description.requirements.MarginGoals`).
+    stable : array_like of bool
+        Closed loop stable.
+    gm_upper_db, gm_lower_db : array_like
+        Upper (> 0) and lower (< 0) gain margin, dB.
+    pm_deg : array_like
+        Phase margin, deg.
+    disk : array_like
+        Symmetric disk margin alpha (<= 0 or NaN: undefined).
+    delay : array_like
+        Delay margin, s.
+
+    Returns
+    -------
+    dict of str to ndarray
+        ``stability`` (-1 stable, ``inf`` not) and one array per goal (units of
+        :data:`UNITS`; ``inf`` where the closed loop is unstable or a margin is undefined).
+
+    Notes
+    -----
+    Deficit = goal - achieved (the lower gain margin: achieved + goal, it is negative);
+    undefined is a failure (NaN -> ``inf``), a margin of ``-inf`` an infinite slack.
+    """
+    st = np.asarray(stable, bool)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        defined = st & (np.asarray(disk, float) > 0)
+
+        def d(x):
+            return _masked(defined, x)
+
+        out = {"stability": np.where(defined, -1.0, np.inf),
+               "gain_margin_upper": d(goals.gain_margin_upper_db - np.asarray(gm_upper_db)),
+               "gain_margin_lower": d(np.asarray(gm_lower_db) + goals.gain_margin_lower_db),
+               "phase_margin": d(goals.phase_margin_deg - np.asarray(pm_deg))}
+        if goals.disk_margin > 0:
+            out["disk_margin"] = d(goals.disk_margin - np.asarray(disk))
+        if goals.delay_margin > 0:
+            out["delay_margin"] = d(goals.delay_margin - np.asarray(delay))
+    return out
+
+
+
+def deficit_text(name, amount) -> str:
+    """A deficit in words: ``'phase_margin short by 3.2 deg'`` (or ``'closed loop unstable'``).
+
+    Parameters
+    ----------
+    name : str
+        Requirement name (a key of :func:`margin_deficits`, or ``gain_band:<name>``).
+    amount : float
+        Its deficit, in :data:`UNITS`.
+
+    Returns
+    -------
+    str
+    """
+    base = name.split(":")[0]
+    if not math.isfinite(amount) or base == "stability":
+        return "closed loop unstable" if base == "stability" or amount > 0 else name
+    unit = UNITS[base]
+    word = "short by" if amount > 0 else "met with slack"
+    return f"{name} {word} {abs(amount):.3g}{' ' + unit if unit else ''}"
+

@@ -1,0 +1,432 @@
+r"""The design iteration of ``gnc-slosh tune``: design at design points, verify along the whole
+trajectory, add the worst time of each run of failing times, repeat.
+
+Design: :class:`gnc_slosh.tuning.designer.PointDesigner`.  Verification:
+:func:`gnc_slosh.tuning.verify.verify`; with a ``[dispersions]`` table the dispersed samples
+are verified too (:mod:`gnc_slosh.tuning.dispersed`).  The time limit is checked before each
+design point and inside every optimiser (the deadline of the designer); the verification of
+what the design has then follows.
+"""
+
+from __future__ import annotations
+
+import enum
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..description.controller import Controller
+from ..errors import InputError
+from ..synthesis.schedule import schedule_neighbours
+from .deficits import deficit_text
+from .designer import PointDesigner, refinement_times, schedule_controller, snap
+from .dispersed import DispersedVerification, sample_model, verify_dispersed
+from .verify import Verification, verification_times, verify
+
+if TYPE_CHECKING:
+    from ..description.requirements import TuneRequirements
+    from ..description.vehicle import Vehicle
+
+__all__ = ["TuneResult", "DesignPoint", "HistoryEntry", "StopReason", "tune"]
+
+#: Auto refinement stops after this many verifications without progress.
+_STALL = 3
+#: Auto refinement adds at most this many design points per verification (one per run of
+#: consecutive failing times).
+_BATCH = 4
+#: A design point that itself fails the verification is designed again (from its neighbours)
+#: at most this many times.
+_REDO = 2
+
+
+class StopReason(enum.Enum):
+    """Why the design iteration stopped.
+
+    Parameters
+    ----------
+    value : str
+        A member's value (``StopReason("time limit") is StopReason.TIME_LIMIT``).
+    names, module, qualname, type, start, boundary : optional
+        The functional API of :class:`enum.Enum` (not used here).
+    """
+
+    #: The verification holds at every time.
+    VERIFIED = "verified"
+    #: Fixed design times, and their verification fails.
+    FIXED_TIMES = "fixed design times"
+    #: The time limit was reached.
+    TIME_LIMIT = "time limit"
+    #: ``max_points`` design points were reached.
+    MAX_POINTS = "max points"
+    #: No progress over several refinements.
+    STALLED = "stalled"
+    #: Every failing time is a design point, designed the maximum number of times.
+    REDESIGNED = "redesigned"
+
+
+@dataclass(frozen=True, eq=False)
+class DesignPoint:
+    """One design point of the schedule.
+
+    Attributes
+    ----------
+    time : float
+        Design (breakpoint) time, s.
+    theta : ndarray
+        Parameters of the attitude block
+        (:func:`~gnc_slosh.synthesis.schedule.attitude_block`).
+    gamma : float
+        Closed-loop H-infinity norm of the design objective (worst model).
+    violation : float
+        Largest normalised loop-constraint violation on its design grid (<= 0: the hard
+        constraints hold there).
+    """
+
+    time: float
+    theta: np.ndarray
+    gamma: float
+    violation: float
+
+
+@dataclass(frozen=True)
+class HistoryEntry:
+    """One verification of the iteration.
+
+    Attributes
+    ----------
+    design_times : tuple of float
+        The design times verified, s.
+    failing : int
+        Failing nominal verification times.
+    binding : str or None
+        Binding requirement (None for a dispersed verification).
+    binding_time : float or None
+        Its time, s.
+    deficit : float or None
+        Its deficit (units of :data:`gnc_slosh.tuning.deficits.UNITS`).
+    elapsed_s : float
+        Wall-clock time since the start of the run, s.
+    dispersed_failing, dispersed_samples : int or None
+        For a dispersed verification: failing and physical samples.
+    """
+
+    design_times: tuple
+    failing: int
+    binding: str | None
+    binding_time: float | None
+    deficit: float | None
+    elapsed_s: float
+    dispersed_failing: int | None = None
+    dispersed_samples: int | None = None
+
+    @property
+    def is_dispersed(self) -> bool:
+        """A verification over the dispersed samples."""
+        return self.dispersed_samples is not None
+
+
+@dataclass(frozen=True, eq=False)
+class TuneResult:
+    """Outcome of :func:`tune`.
+
+    Attributes
+    ----------
+    controller : Controller
+        The best scheduled controller found (fewest failing times, then smallest deficit).
+    verification : Verification
+        Its verification at every trajectory time.
+    points : tuple of DesignPoint
+        Its design points, by time.
+    history : tuple of HistoryEntry
+        One entry per verification (nominal or dispersed).
+    ok : bool
+        Verification holds at every time (and, with a dispersion file, its verdict holds).
+    stop : StopReason
+        Why the iteration stopped.
+    stop_reason : str
+        The same in words, with the notes of the dispersed rounds.
+    elapsed_s : float
+        Wall-clock time of the whole run, s.
+    design_s : float
+        Wall-clock time from the start to the end of the last design, s (what the time limit
+        bounds).
+    verification_s : float
+        Wall-clock time of the last nominal verification, s (it may follow the time limit).
+    dispersed : DispersedVerification or None
+        The margin goals over the dispersed samples (with a ``[dispersions]`` table and a
+        nominal design verified at every time).
+    dispersed_design : tuple of (int, float, float)
+        ``(sample, time, design time)`` of each dispersed vehicle that joined the design set.
+    """
+
+    controller: Controller
+    verification: Verification
+    points: tuple
+    history: tuple
+    ok: bool
+    stop: StopReason
+    stop_reason: str
+    elapsed_s: float
+    design_s: float = 0.0
+    verification_s: float = 0.0
+    dispersed: DispersedVerification | None = None
+    dispersed_design: tuple = ()
+
+    @property
+    def design_times(self) -> np.ndarray:
+        """Design (breakpoint) times, s."""
+        return np.array([p.time for p in self.points])
+
+    @property
+    def gammas(self) -> np.ndarray:
+        """Closed-loop H-infinity norm of each design point."""
+        return np.array([p.gamma for p in self.points])
+
+    @property
+    def constraint_violation(self) -> np.ndarray:
+        """Largest normalised loop-constraint violation of each design point."""
+        return np.array([p.violation for p in self.points])
+
+
+def _entry(designs, v: Verification, vt, t_start) -> HistoryEntry:
+    """History entry of a nominal verification ``v`` at the times ``vt``."""
+    name, k, amount = v.binding()
+    return HistoryEntry(design_times=tuple(sorted(designs)), failing=int((~v.ok).sum()),
+                        binding=name, binding_time=float(vt[k]), deficit=amount,
+                        elapsed_s=time.perf_counter() - t_start)
+
+
+def _score(v: Verification):
+    return (int((~v.ok).sum()), float(np.max(v.normalised())))
+
+
+def tune(vehicle: Vehicle, req: TuneRequirements, *, time_limit: float | None = None,
+         progress: Callable[[str], None] | None = None) -> TuneResult:
+    r"""Requirements in, verified scheduled controller out: design, verify and refine.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle and its trajectory (:func:`gnc_slosh.description.load_vehicle`).
+    req : TuneRequirements
+        The requirements (:func:`gnc_slosh.description.requirements.load_requirements`).
+    time_limit : float, optional
+        Wall-clock limit, s (default ``req.design.time_limit``) of the design: checked inside
+        the optimisers (each BFGS / L-BFGS-B iteration, phase 1, each start), and before each
+        design point; once it has passed, no design point starts and the running one stops at
+        its next iteration with its best point so far.  The verification of what it has then
+        follows (``TuneResult.verification_s`` says how long it took).
+    progress : callable, optional
+        ``progress(label)`` called before each design point (its time, the number of points
+        and the elapsed time against the limit) and each verification.
+
+    Returns
+    -------
+    TuneResult
+
+    Notes
+    -----
+    Each design point is the structured H-infinity design of
+    :class:`~gnc_slosh.tuning.designer.PointDesigner` (Apkarian & Noll 2006, with the Nichols
+    region, gain bands and crossover range as hard constraints, EUCASS 2023 Fig. 7); the
+    schedule interpolates the parameters linearly in time and is verified by the margins
+    engine at every trajectory time (:func:`~gnc_slosh.tuning.verify.verify`).  With
+    ``times = "auto"`` the worst time of each run of failing times
+    (:func:`~gnc_slosh.tuning.designer.refinement_times`) joins the design set until the
+    verification holds, ``max_points`` is reached, the time limit passes or no progress is
+    made (:class:`StopReason`).
+    """
+    t_start = time.perf_counter()
+    limit = req.design.time_limit if time_limit is None else float(time_limit)
+    deadline = t_start + limit
+    say = progress or (lambda label: None)
+
+    def late():
+        return time.perf_counter() > deadline
+
+    def clock():
+        return f"{time.perf_counter() - t_start:.0f} of {limit:g} s"
+    traj = np.asarray(vehicle.trajectory.t, float)
+    t0, t1 = float(traj[0]), float(traj[-1])
+    opt = req.design
+    auto = opt.times is None
+    if opt.times is None:
+        pending = sorted({snap(vehicle, t) for t in np.linspace(t0, t1, opt.initial_points)})
+    else:
+        pending = [float(t) for t in opt.times]
+        if pending[0] > t0 + 1e-9 or pending[-1] < t1 - 1e-9:
+            raise InputError(req.source, "design.times", [pending[0], pending[-1]],
+                             f"must cover the trajectory [{t0:g}, {t1:g}] s (gains are "
+                             "never extrapolated)")
+    spec = None if req.dispersions is None else _load_spec(req)
+    vt = verification_times(traj, opt.verify_step)
+    designer = PointDesigner(vehicle, req)
+    designs: dict[float, tuple] = {}
+    best, stall, reason, stop = None, 0, "", StopReason.VERIFIED
+    history: list[HistoryEntry] = []
+    redone: dict[float, int] = {}
+    verification_s = 0.0
+    while True:
+        final = set(designs) | set(pending)
+        cut = False
+        for t in sorted(pending):   # (and the time limit inside each design, via ``deadline``)
+            if late() and designs and min(designs) <= t0 + 1e-9 and max(designs) >= t1 - 1e-9:
+                cut = True   # (the first points are designed, fast once late: they cover the span)
+                break
+            nb = schedule_neighbours(final, t)
+            # warm starts: the nearest other design, then the one on the other side of ``t``
+            near = sorted((s for s in designs if s != t), key=lambda s: abs(s - t))
+            other = [s for s in near[1:] if (s - t) * (near[0] - t) < 0][:1]
+            warm = [designs[s][0] for s in near[:1] + other] or None
+            last = "" if not history else (
+                f"; {history[-1].failing} failing, {history[-1].binding} at "
+                f"{history[-1].binding_time:g} s")
+            if t in designs:   # a design point that fails itself: again, from its neighbours
+                say(f"redesign at t = {t:g} s ({len(designs)} points, {clock()}{last})")
+                redone[t] = redone.get(t, 0) + 1
+                again = designer.design(t, nb, warm, deadline=deadline)
+                if again[2] < designs[t][2]:
+                    designs[t] = again
+                continue
+            say(f"design point {len(designs) + 1} at t = {t:g} s ({clock()}{last})")
+            designs[t] = designer.design(t, nb, warm, deadline=deadline)
+        pending = []
+        ctrl = schedule_controller(req, designs)
+        say(f"verification at {vt.size} times ({clock()})")
+        t_verify = time.perf_counter()
+        v = verify(vehicle, ctrl, req, vt)
+        verification_s = time.perf_counter() - t_verify
+        score = _score(v)
+        history.append(_entry(designs, v, vt, t_start))
+        if best is None or score < best[0]:
+            best, stall = (score, ctrl, v, dict(designs)), 0
+        else:
+            stall += 1
+        if score[0] == 0:
+            stop = StopReason.VERIFIED
+            reason = "verified at every trajectory time" + (
+                f" and every {opt.verify_step:g} s between" if opt.verify_step > 0 else "")
+            break
+        if not auto:
+            stop, reason = StopReason.FIXED_TIMES, "fixed design times: verification fails"
+            break
+        if cut or t_verify > deadline:
+            stop, reason = StopReason.TIME_LIMIT, f"time limit of {limit:g} s reached"
+            break
+        if len(designs) >= opt.max_points:
+            stop = StopReason.MAX_POINTS
+            reason = f"max_points = {opt.max_points} design points reached"
+            break
+        if stall >= _STALL:
+            stop, reason = StopReason.STALLED, f"no progress over {_STALL} refinements"
+            break
+        new = refinement_times(vt, v, designs, _BATCH)
+        redo = [float(vt[k]) for k in np.flatnonzero(~v.ok)
+                if float(vt[k]) in designs and redone.get(float(vt[k]), 0) < _REDO]
+        if not new and not redo:
+            stop = StopReason.REDESIGNED
+            reason = f"every failing time is a design point, designed {_REDO + 1} times"
+            break
+        pending = new[:max(0, opt.max_points - len(designs))] + redo[:_BATCH]
+        if not pending:
+            stop = StopReason.MAX_POINTS
+            reason = f"max_points = {opt.max_points} design points reached"
+            break
+    score, ctrl, v, designs = best
+    dispersed, joined = None, []
+    if spec is not None and score[0] == 0 and late():
+        reason += "; dispersed verification not run: time limit reached"
+    elif spec is not None and score[0] == 0:
+        ctrl, v, designs, dispersed, joined, note = _dispersed_rounds(
+            vehicle, req, spec, vt, designer, designs, ctrl, v, say,
+            deadline=deadline, history=history, t_start=t_start)
+        reason += note
+    points = tuple(DesignPoint(time=float(s), theta=designs[s][0], gamma=float(designs[s][1]),
+                               violation=float(designs[s][2])) for s in sorted(designs))
+    ok = bool(score[0] == 0 and (spec is None or (dispersed is not None and dispersed.met)))
+    return TuneResult(controller=ctrl, verification=v, points=points, history=tuple(history),
+                      ok=ok, stop=stop, stop_reason=reason,
+                      elapsed_s=time.perf_counter() - t_start,
+                      design_s=(designer.finished or t_start) - t_start,
+                      verification_s=verification_s, dispersed=dispersed,
+                      dispersed_design=tuple(joined))
+
+
+def _load_spec(req):
+    """The requirements' dispersion file, read before any design (errors name the
+    requirements file and ``dispersions.file``)."""
+    from ..dispersions import load_dispersions
+
+    try:
+        return load_dispersions(req.dispersions.path)
+    except InputError as exc:
+        raise InputError(req.source, "dispersions.file", str(req.dispersions.path),
+                         f"the dispersion file is not valid: {exc}") from None
+
+
+def _dispersed_rounds(vehicle, req, spec, vt, designer, designs, ctrl, v, say, *, deadline,
+                      history, t_start):
+    """Verify over the dispersion file's samples; while the verdict fails, the worst failing
+    samples (at their worst times) join the design point nearest that time, which is designed
+    again; a redesign is kept only when the nominal verification still holds at every time.
+    Returns the best consistent (controller, verification, designs, dispersed verification,
+    joined samples) seen: the verdict first, then the fewest failing samples."""
+    from ..dispersions import make_context, sample_values
+
+    opt = req.dispersions
+    values = sample_values(spec)
+    traj = np.asarray(vehicle.trajectory.t, float)
+    extra: dict[float, list] = {}
+    joined: list[tuple[int, float, float]] = []
+    best, note = None, ""
+    for rnd in range(opt.rounds + 1):
+        say(f"dispersed verification ({spec.samples} samples x {traj.size} times)")
+        dv = verify_dispersed(vehicle, ctrl, req, spec)
+        history.append(HistoryEntry(design_times=tuple(sorted(designs)), failing=0,
+                                    binding=None, binding_time=None, deficit=None,
+                                    elapsed_s=time.perf_counter() - t_start,
+                                    dispersed_failing=dv.k, dispersed_samples=dv.n))
+        if best is None or (dv.met, -dv.k) > (best[3].met, -best[3].k):
+            best = (ctrl, v, dict(designs), dv, list(joined))
+        if dv.met:
+            break
+        worst = dv.worst(opt.design_samples)
+        if rnd == opt.rounds or not worst:
+            break
+        if time.perf_counter() > deadline:
+            note = " (time limit reached)"
+            break
+        trial_extra = {td: list(ms) for td, ms in extra.items()}
+        added = []
+        ctx = make_context(vehicle, ctrl, spec)   # the nominal properties, once per round
+        for smp, k in worst:
+            td = min(designs, key=lambda d: abs(d - traj[k]))
+            trial_extra.setdefault(td, []).append(sample_model(ctx, values[smp], k))
+            added.append((smp, float(traj[k]), td))
+        trial = dict(designs)
+        for td in sorted({a[2] for a in added}):
+            nb = schedule_neighbours(trial, td)
+            say(f"design at t = {td:g} s with {len(trial_extra[td])} dispersed vehicle(s)")
+            trial[td] = designer.design(td, nb, designs[td][0], extra=trial_extra[td],
+                                        deadline=deadline)
+        ctrl2 = schedule_controller(req, trial)
+        v2 = verify(vehicle, ctrl2, req, vt)
+        if np.any(~v2.ok):
+            name, k, amount = v2.binding()
+            history.append(_entry(trial, v2, vt, t_start))
+            note = (f"; the design with dispersed vehicles {[a[0] for a in added]} fails the "
+                    f"nominal verification ({deficit_text(name, amount)} at t = {vt[k]:g} "
+                    "s): not kept")
+            break
+        designs, ctrl, v, extra = trial, ctrl2, v2, trial_extra
+        joined += added
+    assert best is not None   # the loop runs at least once
+    ctrl, v, designs, dv, joined = best
+    verdict = "holds" if dv.met else "does not hold"
+    return ctrl, v, designs, dv, joined, (
+        f"; dispersed: {dv.k} of {dv.n} samples fail, the {spec.probability:g} / "
+        f"{spec.confidence:g} verdict {verdict}{note}")
+
