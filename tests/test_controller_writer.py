@@ -55,7 +55,8 @@ def test_every_filter_kind_first_order_servo_drift_gains_and_imu_round_trip(tmp_
                        omega_pole=np.array([9.0, 11.0]), zeta_pole=np.array([0.6, 0.7])))
     c = Controller(name='a "quoted" name', source="hand", gains=g, filters=f,
                    actuator=Actuator(omega=35.0, damping_ratio=None), delay=0.015,
-                   requirements=Requirements(gain_margin_db=4.5, phase_margin_deg=35.0,
+                   requirements=Requirements(gain_margin_upper_db=8.0,
+                                             gain_margin_lower_db=4.5, phase_margin_deg=35.0,
                                              delay_margin=0.01, disk_margin=0.3),
                    imu_station=12.25, provenance={"source": "test"})
     dump_controller(c, tmp_path / "c.toml", header=["a comment"])

@@ -52,7 +52,9 @@ def test_keys_the_issue_names_are_documented():
 ])
 def test_schema_sections_match_the_description_classes(section, cls, internal):
     fields = {f.name for f in dataclasses.fields(cls)} - internal
-    assert set(keys(section)) == fields
+    # input sugar (issue 25): a controller file's gain_margin_db sets upper = lower
+    sugar = {"gain_margin_db"} if section == "controller.requirements" else set()
+    assert set(keys(section)) == fields | sugar
 
 
 def _record_accepted_keys(monkeypatch):

@@ -28,7 +28,7 @@ A controller TOML file (example: ``vehicles/expendable_controller.toml``)::
     damping_ratio = 0.7
 
     [requirements]               # defaults: 6 dB, 30 deg (EUCASS 2023 Fig. 7)
-    gain_margin_db = 6.0
+    gain_margin_db = 6.0         # upper = lower; or gain_margin_upper_db, gain_margin_lower_db
     phase_margin_deg = 30.0
     delay_margin = 0.0           # s, optional
     disk_margin = 0.0            # optional alpha
@@ -40,7 +40,6 @@ accepted keys are listed in :mod:`gnc_slosh.description.schema`.
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -53,9 +52,11 @@ from .._compare import ArrayEq
 from ..errors import InputError
 from ._fields import (NONNEGATIVE, OPTIONAL, POSITIVE, Check, FrozenDict, Table, check_numbers,
                       freeze, read_toml, rule, set_fields)
+from .margin_requirements import MarginRequirements
 from .schema import FILTER_KINDS, keys
 
-__all__ = ["GainSchedule", "FilterSection", "Actuator", "Requirements", "Controller",
+__all__ = ["GainSchedule", "FilterSection", "Actuator", "Requirements", "MarginRequirements",
+           "Controller",
            "load_controller", "FILTER_KINDS"]
 
 #: Largest actuator or filter frequency accepted, rad/s: far above any TVC servo or flight
@@ -300,39 +301,10 @@ class Actuator:
                       damping_ratio={"positive": True, "optional": True, "bound": "ratio"})
 
 
-@dataclass(frozen=True)
-class Requirements:
-    """Margin requirements (presentation units where suffixed).
-
-    Attributes
-    ----------
-    gain_margin_db : float
-        Required upper *and* lower gain margin, dB (EUCASS 2023: 6 dB).
-    phase_margin_deg : float
-        Required phase margin, degrees (EUCASS 2023: 30 deg).
-    delay_margin : float
-        Required delay margin, s (0: none).
-    disk_margin : float
-        Required symmetric disk margin alpha (0: none).
-
-    Raises
-    ------
-    InputError
-        A value that is not a finite number >= 0, a phase margin of 180 deg or more.
-    """
-
-    gain_margin_db: float = 6.0
-    phase_margin_deg: float = 30.0
-    delay_margin: float = 0.0
-    disk_margin: float = 0.0
-
-    def __post_init__(self):
-        c = Check("Requirements")
-        check_numbers(self, c, gain_margin_db=rule(NONNEGATIVE, "ratio"),
-                      phase_margin_deg=NONNEGATIVE, delay_margin=rule(NONNEGATIVE, "time"),
-                      disk_margin=rule(NONNEGATIVE, "ratio"))
-        if self.phase_margin_deg >= 180:
-            c.fail("phase_margin_deg", self.phase_margin_deg, "must be below 180 deg")
+#: The margin requirements of a controller file: :class:`MarginRequirements` (one type for
+#: ``margins``, ``dispersions`` and ``tune``; ``gain_margin_db`` is sugar for equal upper and
+#: lower gain margins).
+Requirements = MarginRequirements
 
 
 @dataclass(frozen=True, eq=False)
@@ -409,6 +381,21 @@ def _actuator(tab: Table) -> Actuator:
                      damping_ratio=tab.get("damping_ratio") if order == 2 else None)
 
 
+def _requirements(tab: Table) -> MarginRequirements:
+    """``[requirements]``: ``gain_margin_db`` (upper = lower) or the upper and lower margins."""
+    tab.check_keys(keys("controller.requirements"))
+    v = {k: tab.get(k) for k in ("phase_margin_deg", "delay_margin", "disk_margin")
+         if tab.has(k)}
+    if tab.has("gain_margin_db"):
+        for k in ("gain_margin_upper_db", "gain_margin_lower_db"):
+            if tab.has(k):
+                tab.fail(k, tab.get(k), "give either gain_margin_db (upper = lower) or the "
+                         "upper and lower gain margins, not both")
+        return tab.build(MarginRequirements, None, gain_margin_db=tab.get("gain_margin_db"), **v)
+    v |= {k: tab.get(k) for k in ("gain_margin_upper_db", "gain_margin_lower_db") if tab.has(k)}
+    return tab.build(MarginRequirements, None, **v)
+
+
 def controller_from_dict(data: dict, source: str = "<controller>") -> Controller:
     """Build a :class:`Controller` from parsed TOML data (``source`` names it in errors)."""
     top = Table(source, "", data)
@@ -416,8 +403,8 @@ def controller_from_dict(data: dict, source: str = "<controller>") -> Controller
     gains = _gains(top.table("gains"))
     filters = tuple(_filter(t) for t in top.tables("filters"))
     act = _actuator(top.table("actuator")) if top.has("actuator") else None
-    req = top.table("requirements").make(Requirements, keys("controller.requirements")) if top.has("requirements") else \
-        Requirements()
+    req = _requirements(top.table("requirements")) if top.has("requirements") else \
+        MarginRequirements()
     return top.build(Controller, None, name=top.get("name", Path(source).stem), source=source,
                      gains=gains, filters=filters, actuator=act, delay=top.get("delay", 0.0),
                      requirements=req, imu_station=top.get("imu_station", None),
@@ -446,9 +433,3 @@ def load_controller(path: str | os.PathLike[str]) -> Controller:
     """
     data, src = read_toml(path, "controller file")
     return controller_from_dict(data, src)
-
-
-def requirement_ratios(req: Requirements) -> dict[str, float]:
-    """Requirements in SI: ``gm`` (ratio > 1), ``pm`` (rad), ``dm`` (s), ``disk`` (alpha)."""
-    return dict(gm=10 ** (req.gain_margin_db / 20), pm=math.radians(req.phase_margin_deg),
-                dm=req.delay_margin, disk=req.disk_margin)

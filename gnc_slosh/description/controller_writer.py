@@ -88,8 +88,11 @@ def dump_controller(ctrl: Controller, path: str | os.PathLike[str] | None = None
         out.append(f"damping_ratio = {_value(ctrl.actuator.damping_ratio)}"
                    if ctrl.actuator.damping_ratio is not None else "order = 1")
         out.append("")
-    out += ["[requirements]", f"gain_margin_db = {_value(r.gain_margin_db)}",
-            f"phase_margin_deg = {_value(r.phase_margin_deg)}",
+    out += ["[requirements]"]
+    out += ([f"gain_margin_db = {_value(r.gain_margin_upper_db)}"] if r.is_symmetric else
+            [f"gain_margin_upper_db = {_value(r.gain_margin_upper_db)}",
+             f"gain_margin_lower_db = {_value(r.gain_margin_lower_db)}"])
+    out += [f"phase_margin_deg = {_value(r.phase_margin_deg)}",
             f"delay_margin = {_value(r.delay_margin)}",
             f"disk_margin = {_value(r.disk_margin)}", ""]
     text = "\n".join(out)

@@ -52,6 +52,7 @@ from .._compare import ArrayEq
 from ..errors import InputError
 from .bundled import bundled_path
 from ._fields import Check, FrozenDict, Table, freeze, read_toml, set_fields
+from .margin_requirements import MarginRequirements
 from .schema import keys
 
 __all__ = ["MarginGoals", "GainBand", "TuneStructure", "Hardware", "DesignOptions",
@@ -67,37 +68,12 @@ def _below(obj, c: Check, **limits) -> None:
         set_fields(obj, **{k: v})
 
 
-@dataclass(frozen=True)
-class MarginGoals:
-    r"""Margin goals at the plant input (presentation units where suffixed).
+#: The ``[margins]`` of a requirements file: the one margin-requirement type
+#: (:class:`~gnc_slosh.description.margin_requirements.MarginRequirements`).
+MarginGoals = MarginRequirements
 
-    Attributes
-    ----------
-    gain_margin_upper_db, gain_margin_lower_db : float
-        Required upper gain margin and magnitude of the lower one, dB (>= 0, < 40).
-    phase_margin_deg : float
-        Required phase margin, deg (>= 0, < 90).
-    disk_margin : float
-        Required symmetric disk margin alpha (0: none), < 2.
-    delay_margin : float
-        Required delay margin, s (0: none).
-
-    Notes
-    -----
-    The gain and phase goals define the Nichols exclusion region around the critical point
-    (EUCASS 2023, Fig. 7): :math:`|20\log_{10}|L|| < GM` and
-    :math:`|\arg(-L)| < PM` at the same frequency.
-    """
-
-    gain_margin_upper_db: float = 6.0
-    gain_margin_lower_db: float = 6.0
-    phase_margin_deg: float = 30.0
-    disk_margin: float = 0.0
-    delay_margin: float = 0.0
-
-    def __post_init__(self):
-        _below(self, Check("MarginGoals"), gain_margin_upper_db=40.0, gain_margin_lower_db=40.0,
-               phase_margin_deg=90.0, disk_margin=2.0, delay_margin=1.0)
+#: Largest phase margin ``gnc-slosh tune`` designs for (its Nichols exclusion region), deg.
+TUNE_MAX_PHASE_MARGIN_DEG = 90.0
 
 
 @dataclass(frozen=True)
@@ -268,6 +244,10 @@ class TuneRequirements(ArrayEq):
             c.instance("dispersions", self.dispersions, DispersionOptions)
         c.string("name", self.name)
         c.instance("margins", self.margins, MarginGoals)
+        if not self.margins.phase_margin_deg < TUNE_MAX_PHASE_MARGIN_DEG:
+            c.fail("margins.phase_margin_deg", self.margins.phase_margin_deg,
+                   f"must be below {TUNE_MAX_PHASE_MARGIN_DEG:g} (tune designs the Nichols "
+                   "exclusion region with it)")
         c.instance("hardware", self.hardware, Hardware)
         c.instance("structure", self.structure, TuneStructure)
         c.instance("design", self.design, DesignOptions)
@@ -289,12 +269,15 @@ class TuneRequirements(ArrayEq):
         Returns
         -------
         dict
-            ``gain_margin_db`` (the smaller of the upper and lower goals), ``phase_margin_deg``,
-            ``delay_margin``, ``disk_margin``.
+            ``gain_margin_db`` when the upper and lower goals are equal, else
+            ``gain_margin_upper_db`` and ``gain_margin_lower_db`` (both checked); and
+            ``phase_margin_deg``, ``delay_margin``, ``disk_margin``.
         """
         m = self.margins
-        return {"gain_margin_db": min(m.gain_margin_upper_db, m.gain_margin_lower_db),
-                "phase_margin_deg": m.phase_margin_deg, "delay_margin": m.delay_margin,
+        gm = ({"gain_margin_db": m.gain_margin_upper_db} if m.is_symmetric else
+              {"gain_margin_upper_db": m.gain_margin_upper_db,
+               "gain_margin_lower_db": m.gain_margin_lower_db})
+        return {**gm, "phase_margin_deg": m.phase_margin_deg, "delay_margin": m.delay_margin,
                 "disk_margin": m.disk_margin}
 
 

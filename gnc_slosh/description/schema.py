@@ -257,10 +257,14 @@ _SECTIONS = [
     )),
     Section("controller.requirements", "[requirements]", "Margin requirements (EUCASS 2023 "
             "Fig. 7 defaults).", (
-        _k("gain_margin_db", _N, "dB", "6", ">= 0", "Upper and lower gain margin."),
-        _k("phase_margin_deg", _N, "deg", "30", ">= 0", "Phase margin."),
-        _k("delay_margin", _N, "s", "0", ">= 0", "Delay margin."),
-        _k("disk_margin", _N, "-", "0", ">= 0", "Disk margin alpha."),
+        _k("gain_margin_db", _N, "dB", "6", ">= 0, < 40", "Upper and lower gain margin (sugar: "
+           "both margins equal; not with them)."),
+        _k("gain_margin_upper_db", _N, "dB", "gain_margin_db", ">= 0, < 40", "Upper gain margin."),
+        _k("gain_margin_lower_db", _N, "dB", "gain_margin_db", ">= 0, < 40", "Lower gain margin "
+           "(its magnitude: GM- <= -value)."),
+        _k("phase_margin_deg", _N, "deg", "30", ">= 0, < 180", "Phase margin."),
+        _k("delay_margin", _N, "s", "0", ">= 0, <= 1", "Delay margin."),
+        _k("disk_margin", _N, "-", "0", ">= 0, < 2", "Disk margin alpha."),
     )),
     Section("requirements", "top level", "The tuning requirements file (TOML) read by "
             "``gnc-slosh tune``: what the loop broken at ``delta_tvc`` must achieve at every "
@@ -283,10 +287,11 @@ _SECTIONS = [
         _k("gain_margin_upper_db", _N, "dB", "6", ">= 0, < 40", "Upper gain margin."),
         _k("gain_margin_lower_db", _N, "dB", "6", ">= 0, < 40",
            "Lower gain margin (its magnitude: GM- <= -value)."),
-        _k("phase_margin_deg", _N, "deg", "30", ">= 0, < 90", "Phase margin."),
+        _k("phase_margin_deg", _N, "deg", "30", ">= 0, < 90 (tune designs the Nichols region "
+           "with it; a controller file takes < 180)", "Phase margin."),
+        _k("delay_margin", _N, "s", "0", ">= 0, <= 1", "Delay margin (checked, not designed for)."),
         _k("disk_margin", _N, "-", "0", ">= 0, < 2", "Symmetric disk margin alpha (0: none; "
            "also the target of the H-infinity objective, at least 2/3)."),
-        _k("delay_margin", _N, "s", "0", ">= 0", "Delay margin (checked, not designed for)."),
     )),
     Section("requirements.crossover", "[crossover]", "Every gain crossover of the loop "
             "within [omega_min, omega_max].", (

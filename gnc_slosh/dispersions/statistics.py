@@ -32,7 +32,7 @@ from typing import Literal, overload
 import numpy as np
 
 from .._compare import ArrayEq
-from ..description.controller import Requirements, requirement_ratios
+from ..description.controller import Requirements
 from ..errors import InputError
 from .engine import DispersionResult
 
@@ -42,6 +42,9 @@ __all__ = ["clopper_pearson", "met_with", "samples_needed", "requirement_failure
 
 #: Requirement names, in report order.
 REQUIREMENTS = ("stable", "gm_upper", "gm_lower", "pm", "dm", "disk")
+#: The requirement of MarginRequirements.deficits each name is the view of.
+_VIEW = dict(zip(REQUIREMENTS, ("stability", "gain_margin_upper", "gain_margin_lower",
+                                "phase_margin", "delay_margin", "disk_margin")))
 
 
 def _check_pc(p, c):
@@ -180,8 +183,10 @@ def requirement_failures(result: DispersionResult,
                          requirements: Requirements) -> dict[str, np.ndarray]:
     """Per requirement, ``(N, n_t)`` bool: violated at that time (unstable counts as violated).
 
-    Keys ``stable``, ``gm_upper``, ``gm_lower``, ``pm``, ``dm``, ``disk`` and ``any``;
-    requirements that are 0 (none) never fail.  Unphysical samples are False everywhere.
+    Keys ``stable``, ``gm_upper``, ``gm_lower``, ``pm``, ``dm``, ``disk`` and ``any``: the
+    view of the one evaluator (:meth:`~gnc_slosh.description.margin_requirements.
+    MarginRequirements.deficits`, not ``.met``): a sample whose margins are undefined (unstable,
+    NaN, disk margin <= 0) fails every requirement.  Unphysical samples are False everywhere.
 
     Parameters
     ----------
@@ -196,20 +201,14 @@ def requirement_failures(result: DispersionResult,
     dict of str to ndarray
         ``(N, n_t)`` bool arrays, one per key above (``any``: any requirement violated).
     """
-    r = requirement_ratios(requirements)
-    st = result.closed_loop_stable
-    with np.errstate(invalid="ignore"):
-        bad = {"stable": ~st,
-               "gm_upper": ~st | ~(result.gain_margin_upper >= r["gm"]),
-               "gm_lower": ~st | ~(result.gain_margin_lower <= 1 / r["gm"]),
-               "pm": ~st | ~(result.phase_margin >= r["pm"]),
-               "dm": ~st | ~(result.delay_margin >= r["dm"]),
-               "disk": ~st | ~(result.disk_margin >= r["disk"])}
-    if r["gm"] <= 1:
-        bad["gm_upper"], bad["gm_lower"] = ~st, ~st
-    for key in ("pm", "dm", "disk"):
-        if r[key] <= 0:
-            bad[key] = ~st
+    db = 20.0 / np.log(10.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        met = requirements.deficits(result.closed_loop_stable,
+                                    db * np.log(result.gain_margin_upper),
+                                    db * np.log(result.gain_margin_lower),
+                                    np.degrees(result.phase_margin), result.disk_margin,
+                                    result.delay_margin).met
+    bad = {k: ~met[name] for k, name in _VIEW.items()}
     bad["any"] = np.logical_or.reduce([bad[k] for k in REQUIREMENTS])
     valid = result.valid[:, None]
     return {k: v & valid for k, v in bad.items()}

@@ -52,8 +52,8 @@ def margin_bands_plot(bands: MarginBands, requirements: Requirements, *,
     """
     if axes is None:
         _, axes = plt.subplots(5, 1, sharex=True, figsize=(8, 11))
-    req = {"gain_margin_upper": requirements.gain_margin_db,
-           "gain_margin_lower": requirements.gain_margin_db,
+    req = {"gain_margin_upper": requirements.gain_margin_upper_db,
+           "gain_margin_lower": requirements.gain_margin_lower_db,
            "phase_margin": requirements.phase_margin_deg,
            "delay_margin": 1e3 * requirements.delay_margin,
            "disk_margin": requirements.disk_margin}

@@ -101,12 +101,12 @@ def margins_figures(stack: MarginStack, requirements: Requirements, *,
     req = requirements
     figs = {}
     fig = Figure(figsize=(9, 6.5), layout="constrained")
-    nichols_plot(stack, ax=fig.add_subplot(), gain_margin_db=req.gain_margin_db,
+    nichols_plot(stack, ax=fig.add_subplot(), gain_margin_db=req.gain_margin_min_db,
                  phase_margin_deg=req.phase_margin_deg, loop=loop)
     figs["nichols"] = fig
     fig = Figure(figsize=(8, 9), layout="constrained")
     axes = fig.subplots(4, 1, sharex=True)
-    margins_plot(stack, axes=axes, gain_margin_db=req.gain_margin_db,
+    margins_plot(stack, axes=axes, gain_margin_db=req.gain_margin_min_db,
                  phase_margin_deg=req.phase_margin_deg, delay_margin=req.delay_margin,
                  disk_margin=req.disk_margin, loop=loop)
     figs["margins"] = fig

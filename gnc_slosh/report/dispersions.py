@@ -164,7 +164,7 @@ def write_report(result: DispersionResult, spec: DispersionSpec, vehicle: Vehicl
         "method": result.method, "seed": result.seed, "probability": p, "confidence": c,
         "conventions": "loop broken at delta_tvc; a sample fails a requirement when it is "
                        "violated at any time; ratios, rad, s",
-        "requirements": {"gain_margin_db": req.gain_margin_db,
+        "requirements": {"gain_margin_db": req.gain_margin_min_db,
                          "phase_margin_deg": req.phase_margin_deg,
                          "delay_margin_s": req.delay_margin, "disk_margin": req.disk_margin},
         "verdicts": {k: {"failures": v.failures, "n": v.n, "met": v.met,
@@ -208,7 +208,7 @@ def _nichols_cloud(result, spec, vehicle, ctrl):
     ctx = make_context(vehicle, ctrl, spec, times=tw)
     loops = sample_loops(ctx, result.values[order])
     req = ctrl.requirements
-    fig = nichols_cloud_plot(loops, tw, highlight=0, gain_margin_db=req.gain_margin_db,
+    fig = nichols_cloud_plot(loops, tw, highlight=0, gain_margin_db=req.gain_margin_min_db,
                              phase_margin_deg=req.phase_margin_deg)["axes"][0].figure
     fig.suptitle(f"{ctrl.name} on {vehicle.name}: dispersed loops at the worst times "
                  f"(loop broken at delta_tvc)", fontsize=10)
@@ -242,7 +242,7 @@ def _markdown(result, spec, vehicle, ctrl, ver, sens, mins, worst, cloud=True) -
            f"dispersions `{spec.source}` ({spec.name}); {len(result)} samples "
            f"({result.method}, seed {result.seed}) x {result.times.size} flight times from "
            f"{result.times[0]:g} s to {result.times[-1]:g} s; loop broken at delta_tvc.", "",
-           f"Requirements: gain margins >= {req.gain_margin_db:g} dB, phase margin >= "
+           f"Requirements: gain margins >= {req.gain_margin_min_db:g} dB, phase margin >= "
            f"{req.phase_margin_deg:g} deg"
            + (f", delay margin >= {req.delay_margin:g} s" if req.delay_margin else "")
            + (f", disk margin >= {req.disk_margin:g}" if req.disk_margin else "")

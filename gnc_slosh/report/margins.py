@@ -33,7 +33,7 @@ from .. import conventions as cv
 from ..analysis.loop import SENSORS, controller_margins
 from ..description import load_vehicle
 from ..description.bundled import resolve
-from ..description.controller import load_controller, requirement_ratios
+from ..description.controller import load_controller
 from ..errors import InputError
 from ._atomic import ReportFiles
 from ._progress import Progress
@@ -76,6 +76,12 @@ def flight_phases(vehicle: Vehicle, times: ArrayLike) -> np.ndarray:
     return out
 
 
+#: The keys of :func:`requirement_check` and the requirement each is the view of.
+CHECK_KEYS = {"stable": "stability", "gm_upper": "gain_margin_upper",
+              "gm_lower": "gain_margin_lower", "pm": "phase_margin", "dm": "delay_margin",
+              "disk": "disk_margin"}
+
+
 def requirement_check(stack: MarginStack, req: Requirements) -> dict[str, np.ndarray]:
     """Per-time booleans: ``stable``, ``gm_upper``, ``gm_lower``, ``pm``, ``dm``, ``disk``, ``ok``.
 
@@ -91,28 +97,16 @@ def requirement_check(stack: MarginStack, req: Requirements) -> dict[str, np.nda
     dict of str to ndarray
         ``(n_t,)`` bool per requirement, True where met; a loop that is unstable or has an
         undefined margin meets none.  ``ok``: all met.
+
+    Notes
+    -----
+    A view of the one evaluator, :meth:`~gnc_slosh.description.margin_requirements.
+    MarginRequirements.deficits` (``.met``).
     """
-    r = requirement_ratios(req)
-    # a verdict needs defined numbers: a stable loop has a positive disk margin and no NaN
-    # margin (a non-finite or overflowed result is a failure, never a pass)
-    defined = np.ones(len(stack), bool)
-    for f in ("gain_margin_upper", "gain_margin_lower", "phase_margin", "delay_margin",
-              "disk_margin"):
-        defined &= ~np.isnan(np.asarray(getattr(stack, f), float))
-    with np.errstate(invalid="ignore"):
-        defined &= np.asarray(stack.disk_margin, float) > 0
-    st = np.asarray(stack.closed_loop_stable, bool) & defined
-    with np.errstate(invalid="ignore", divide="ignore"):
-        chk = {
-            "stable": st,
-            "gm_upper": st & (stack.gain_margin_upper >= r["gm"]),
-            "gm_lower": st & (stack.gain_margin_lower <= 1.0 / r["gm"]),
-            "pm": st & (stack.phase_margin >= r["pm"]),
-            "dm": st & (stack.delay_margin >= r["dm"]),
-            "disk": st & (stack.disk_margin >= r["disk"]),
-        }
-    chk["ok"] = np.logical_and.reduce(list(chk.values()))
-    return chk
+    met = req.deficits(stack.closed_loop_stable, stack.gain_margin_upper_db,
+                       stack.gain_margin_lower_db, stack.phase_margin_deg, stack.disk_margin,
+                       stack.delay_margin).met
+    return {k: met[name] for k, name in CHECK_KEYS.items()} | {"ok": met["ok"]}
 
 
 def _columns(stack, phases, chk):
@@ -179,8 +173,11 @@ def _markdown(stack, vehicle, ctrl, phases, chk, pngs, break_at=cv.DELTA_TVC) ->
            f"{len(stack)} flight times from {stack.times[0]:g} s to {stack.times[-1]:g} s; "
            f"{_break_text(break_at, '`')}; pure delay "
            f"{ctrl.delay * 1e3:g} ms included.", "",
-           f"Requirements: gain margins >= {req.gain_margin_db:g} dB (upper and lower), phase "
-           f"margin >= {req.phase_margin_deg:g} deg"
+           "Requirements: " + (f"gain margins >= {req.gain_margin_upper_db:g} dB (upper and "
+                               "lower)" if req.is_symmetric else
+                               f"upper gain margin >= {req.gain_margin_upper_db:g} dB, lower "
+                               f"<= -{req.gain_margin_lower_db:g} dB")
+           + f", phase margin >= {req.phase_margin_deg:g} deg"
            + (f", delay margin >= {req.delay_margin:g} s" if req.delay_margin else "")
            + (f", disk margin >= {req.disk_margin:g}" if req.disk_margin else "") + ".", "",
            "**Verdict: " + ("all requirements met.**" if chk["ok"].all() else
@@ -276,7 +273,9 @@ def _write_tables(files, stack, vehicle, ctrl, phases, chk, pngs, break_at) -> N
         "vehicle": {"name": vehicle.name, "file": vehicle.source},
         "controller": {"name": ctrl.name, "file": ctrl.source, "delay_s": ctrl.delay,
                        "provenance": ctrl.provenance},
-        "requirements": {"gain_margin_db": req.gain_margin_db,
+        "requirements": {"gain_margin_db": req.gain_margin_min_db,
+                         "gain_margin_upper_db": req.gain_margin_upper_db,
+                         "gain_margin_lower_db": req.gain_margin_lower_db,
                          "phase_margin_deg": req.phase_margin_deg,
                          "delay_margin_s": req.delay_margin, "disk_margin": req.disk_margin},
         "requirements_met": bool(chk["ok"].all()),

@@ -24,18 +24,13 @@ UNITS = {"stability": "", "gain_margin_upper": "dB", "gain_margin_lower": "dB",
          "crossover": "decades", "gain_band": "dB"}
 
 
-def _masked(defined, x):
-    """``x`` where the margins are defined (NaN counted as missed), ``inf`` elsewhere."""
-    return np.where(defined, np.nan_to_num(x, nan=np.inf, neginf=-1e300), np.inf)
-
-
 def margin_deficits(goals, stable, gm_upper_db, gm_lower_db, pm_deg, disk, delay) -> dict:
-    """Deficits of the margin goals for margins of any common shape.
+    """Deficits of the margin goals that are set, for margins of any common shape.
 
     Parameters
     ----------
-    goals : MarginGoals
-        The goals (:class:`~gnc_slosh.description.requirements.MarginGoals`).
+    goals : MarginRequirements
+        The goals (:class:`~gnc_slosh.description.margin_requirements.MarginRequirements`).
     stable : array_like of bool
         Closed loop stable.
     gm_upper_db, gm_lower_db : array_like
@@ -50,31 +45,15 @@ def margin_deficits(goals, stable, gm_upper_db, gm_lower_db, pm_deg, disk, delay
     Returns
     -------
     dict of str to ndarray
-        ``stability`` (-1 stable, ``inf`` not) and one array per goal (units of
-        :data:`UNITS`; ``inf`` where the closed loop is unstable or a margin is undefined).
+        ``stability`` (-1 stable, ``inf`` not) and one array per goal that is set (units of
+        :data:`UNITS`; ``inf`` where the margins are undefined).
 
     Notes
     -----
-    Deficit = goal - achieved (the lower gain margin: achieved + goal, it is negative);
-    undefined is a failure (NaN -> ``inf``), a margin of ``-inf`` an infinite slack.
+    The view ``.required`` of the one evaluator,
+    :meth:`~gnc_slosh.description.margin_requirements.MarginRequirements.deficits`.
     """
-    st = np.asarray(stable, bool)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        defined = st & (np.asarray(disk, float) > 0)
-
-        def d(x):
-            return _masked(defined, x)
-
-        out = {"stability": np.where(defined, -1.0, np.inf),
-               "gain_margin_upper": d(goals.gain_margin_upper_db - np.asarray(gm_upper_db)),
-               "gain_margin_lower": d(np.asarray(gm_lower_db) + goals.gain_margin_lower_db),
-               "phase_margin": d(goals.phase_margin_deg - np.asarray(pm_deg))}
-        if goals.disk_margin > 0:
-            out["disk_margin"] = d(goals.disk_margin - np.asarray(disk))
-        if goals.delay_margin > 0:
-            out["delay_margin"] = d(goals.delay_margin - np.asarray(delay))
-    return out
-
+    return goals.deficits(stable, gm_upper_db, gm_lower_db, pm_deg, disk, delay).required
 
 
 def deficit_text(name, amount) -> str:

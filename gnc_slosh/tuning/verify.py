@@ -15,7 +15,7 @@ import numpy as np
 
 from ..analysis.loop import controller_margins
 from ..analysis.margins import MarginStack, point_response
-from .deficits import SCALES, _masked, margin_deficits
+from .deficits import SCALES, margin_deficits
 
 __all__ = ["Verification", "verify", "verification_times"]
 
@@ -112,8 +112,8 @@ def verify(vehicle, ctrl, req, times=None) -> Verification:
                           stack.disk_margin, stack.delay_margin)
     defined = np.isfinite(out["stability"])
 
-    def d(x):
-        return _masked(defined, x)
+    def d(x):   # (where the margins are undefined, every requirement fails)
+        return np.where(defined, np.nan_to_num(x, nan=np.inf, neginf=-1e300), np.inf)
 
     gi, gw, _ = stack.gain_crossovers
     n = len(stack)
