@@ -58,7 +58,8 @@ sphinx_gallery_conf = {
 
 # References to third-party types (no intersphinx: the build must not need the network).
 nitpick_ignore_regex = [
-    (r"py:.*", r"(numpy|np|scipy|control|matplotlib|cvxpy|pathlib|collections|typing|abc)\..*"),
+    (r"py:.*", r"(numpy|np|scipy|control|matplotlib|cvxpy|pathlib|collections|typing|abc|"
+               r"enum)\..*"),
     (r"py:class", r"(ndarray|array_like|array-like|callable|optional|Path|StateSpace|"
                   r"Figure|Axes|path)"),
 ]

@@ -392,7 +392,7 @@ def test_bundled_expendable_tuned_controller_is_verified(tmp_path):
     from gnc_slosh.description.bundled import bundled_path
     from gnc_slosh.models.stack import pitch_plane_models
     from gnc_slosh.properties import frozen_time_properties
-    from gnc_slosh.tuning.verify import verification_times as _verification_times, verify
+    from gnc_slosh.tuning.verification import verification_times as _verification_times, verify
     assert main(["margins", "expendable", "--controller", "expendable_tuned_controller",
                  "--out", str(tmp_path / "m"), "--quiet"]) == 0
     vehicle = load_vehicle(bundled_path("expendable", "vehicle"))
@@ -413,7 +413,7 @@ def test_bundled_expendable_tuned_controller_is_verified(tmp_path):
 
 
 def test_verification_times_include_the_trajectory_and_the_step_grid():
-    from gnc_slosh.tuning.verify import verification_times as _verification_times
+    from gnc_slosh.tuning.verification import verification_times as _verification_times
     traj = np.array([0.0, 0.7, 2.0])
     assert np.array_equal(_verification_times(traj, 0.0), traj)
     assert np.allclose(_verification_times(traj, 0.5), [0.0, 0.5, 0.7, 1.0, 1.5, 2.0])

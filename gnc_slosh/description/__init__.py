@@ -3,6 +3,7 @@
 from .controller import (Actuator, Controller, FilterSection, GainSchedule, Requirements,
                          load_controller)
 from .controller_writer import dump_controller
+from .margin_requirements import MarginDeficits, MarginRequirements
 from .trajectory import Trajectory, load_trajectory
 from .vehicle import (Aero, BendingTable, Engine, Fins, PROPELLANT_VISCOSITY, Provenance,
                       Structure, Tank, Vehicle, load_vehicle)
@@ -10,4 +11,4 @@ from .vehicle import (Aero, BendingTable, Engine, Fins, PROPELLANT_VISCOSITY, Pr
 __all__ = ["Trajectory", "load_trajectory", "Vehicle", "load_vehicle", "Structure", "Tank",
            "Engine", "Fins", "Aero", "BendingTable", "Provenance", "PROPELLANT_VISCOSITY",
            "Controller", "load_controller", "GainSchedule", "FilterSection", "Actuator",
-           "Requirements", "dump_controller"]
+           "Requirements", "dump_controller", "MarginRequirements", "MarginDeficits"]

@@ -69,7 +69,7 @@ def _below(obj, c: Check, **limits) -> None:
 
 
 #: The ``[margins]`` of a requirements file: the one margin-requirement type
-#: (:class:`~gnc_slosh.description.margin_requirements.MarginRequirements`).
+#: (:class:`~gnc_slosh.description.MarginRequirements`).
 MarginGoals = MarginRequirements
 
 #: Largest phase margin ``gnc-slosh tune`` designs for (its Nichols exclusion region), deg.

@@ -184,8 +184,8 @@ def requirement_failures(result: DispersionResult,
     """Per requirement, ``(N, n_t)`` bool: violated at that time (unstable counts as violated).
 
     Keys ``stable``, ``gm_upper``, ``gm_lower``, ``pm``, ``dm``, ``disk`` and ``any``: the
-    view of the one evaluator (:meth:`~gnc_slosh.description.margin_requirements.
-    MarginRequirements.deficits`, not ``.met``): a sample whose margins are undefined (unstable,
+    view of the one evaluator
+    (:meth:`~gnc_slosh.description.MarginRequirements.deficits`, not ``.met``): a sample whose margins are undefined (unstable,
     NaN, disk margin <= 0) fails every requirement.  Unphysical samples are False everywhere.
 
     Parameters

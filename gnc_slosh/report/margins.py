@@ -9,7 +9,7 @@ unstable); input errors raise :class:`~gnc_slosh.errors.GncSloshError`.
 
 The loop is broken at ``delta_tvc`` (plant input, default) or, with ``--break-at``, at one
 sensor signal with the other feedback paths closed
-(:func:`gnc_slosh.analysis.loop.controller_margins`); the report, the JSON and the figure
+(:func:`gnc_slosh.analysis.controller_margins`); the report, the JSON and the figure
 titles state where.
 
 Flight phases are Mach regimes of the trajectory: subsonic (M < 0.8), transonic
@@ -100,8 +100,8 @@ def requirement_check(stack: MarginStack, req: Requirements) -> dict[str, np.nda
 
     Notes
     -----
-    A view of the one evaluator, :meth:`~gnc_slosh.description.margin_requirements.
-    MarginRequirements.deficits` (``.met``).
+    A view of the one evaluator,
+    :meth:`~gnc_slosh.description.MarginRequirements.deficits` (``.met``).
     """
     met = req.deficits(stack.closed_loop_stable, stack.gain_margin_upper_db,
                        stack.gain_margin_lower_db, stack.phase_margin_deg, stack.disk_margin,

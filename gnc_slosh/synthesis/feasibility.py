@@ -204,7 +204,7 @@ def minimise_violation(constraints: LoopConstraints, plants: Sequence[control.St
         Stop at the first start whose result has :math:`\\max_i v_i \\le` ``stop_at``
         (None: try every start).
     deadline : float, optional
-        A :func:`time.perf_counter` value: once it has passed, L-BFGS-B stops at its next
+        A ``time.perf_counter()`` value: once it has passed, L-BFGS-B stops at its next
         iteration (its callback), no further stage, exchange round or start begins, and the
         best point so far is returned.
 

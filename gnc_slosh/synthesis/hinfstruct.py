@@ -378,7 +378,7 @@ def hinfstruct(P: control.StateSpace | Sequence[control.StateSpace], block: Bloc
         :class:`gnc_slosh.synthesis.loopshape.LoopConstraints`); ``start_gammas`` then hold
         the penalised objective, ``gamma`` stays the verified norm.
     deadline : float, optional
-        A :func:`time.perf_counter` value: once it has passed, every BFGS run stops at its next
+        A ``time.perf_counter()`` value: once it has passed, every BFGS run stops at its next
         iteration and no further start begins; the best design so far is verified and returned
         (a time limit checked inside the optimiser, not only between designs).
 

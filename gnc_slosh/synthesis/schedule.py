@@ -577,7 +577,7 @@ def design_point(models: list, theta0: np.ndarray, *,
         :class:`gnc_slosh.synthesis.loopshape.LoopConstraints`), passed to
         :func:`hinfstruct`.
     deadline : float, optional
-        A :func:`time.perf_counter` value, passed to both :func:`hinfstruct` runs.
+        A ``time.perf_counter()`` value, passed to both :func:`hinfstruct` runs.
 
     Returns
     -------

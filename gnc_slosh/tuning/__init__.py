@@ -1,8 +1,8 @@
 """Tuning: requirements in, verified scheduled attitude controller out (``gnc-slosh tune``).
 
-Layers inside (import-linter contract ``tuning-layers``): :mod:`~gnc_slosh.tuning.deficits`
-(pure) < :mod:`~gnc_slosh.tuning.verify` | :mod:`~gnc_slosh.tuning.dispersed` <
-:mod:`~gnc_slosh.tuning.designer` < :mod:`~gnc_slosh.tuning.engine`.
+Layers inside (import-linter contract ``tuning-layers``): ``deficits``
+(pure) < ``verify`` | ``dispersed`` <
+``designer`` < ``engine``.
 
 From Python (see ``docs/user_guide/tuning.md``)::
 
@@ -21,7 +21,7 @@ From Python (see ``docs/user_guide/tuning.md``)::
 from .deficits import SCALES, UNITS, deficit_text, margin_deficits
 from .dispersed import DispersedVerification, verify_dispersed
 from .engine import DesignPoint, HistoryEntry, StopReason, TuneResult, tune
-from .verify import Verification, verify
+from .verification import Verification, verify
 
 __all__ = ["tune", "verify", "TuneResult", "DesignPoint", "HistoryEntry", "StopReason",
            "Verification", "DispersedVerification", "verify_dispersed", "margin_deficits",

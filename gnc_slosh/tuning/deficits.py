@@ -1,8 +1,8 @@
 r"""Requirement deficits (pure numpy): by how much each margin goal is missed, signed.
 
-A deficit is ``goal - achieved`` in the requirement's own unit (:data:`UNITS`): <= 0 met,
+A deficit is ``goal - achieved`` in the requirement's own unit (``UNITS``): <= 0 met,
 > 0 missed, ``inf`` where the closed loop is unstable or the margin undefined (the rule
-"undefined is a failure").  :data:`SCALES` makes deficits of different requirements
+"undefined is a failure").  ``SCALES`` makes deficits of different requirements
 comparable: the binding requirement is the largest scaled deficit.
 """
 
@@ -30,7 +30,7 @@ def margin_deficits(goals, stable, gm_upper_db, gm_lower_db, pm_deg, disk, delay
     Parameters
     ----------
     goals : MarginRequirements
-        The goals (:class:`~gnc_slosh.description.margin_requirements.MarginRequirements`).
+        The goals (:class:`~gnc_slosh.description.MarginRequirements`).
     stable : array_like of bool
         Closed loop stable.
     gm_upper_db, gm_lower_db : array_like
@@ -46,12 +46,12 @@ def margin_deficits(goals, stable, gm_upper_db, gm_lower_db, pm_deg, disk, delay
     -------
     dict of str to ndarray
         ``stability`` (-1 stable, ``inf`` not) and one array per goal that is set (units of
-        :data:`UNITS`; ``inf`` where the margins are undefined).
+        ``UNITS``; ``inf`` where the margins are undefined).
 
     Notes
     -----
     The view ``.required`` of the one evaluator,
-    :meth:`~gnc_slosh.description.margin_requirements.MarginRequirements.deficits`.
+    :meth:`~gnc_slosh.description.MarginRequirements.deficits`.
     """
     return goals.deficits(stable, gm_upper_db, gm_lower_db, pm_deg, disk, delay).required
 
@@ -64,7 +64,7 @@ def deficit_text(name, amount) -> str:
     name : str
         Requirement name (a key of :func:`margin_deficits`, or ``gain_band:<name>``).
     amount : float
-        Its deficit, in :data:`UNITS`.
+        Its deficit, in ``UNITS``.
 
     Returns
     -------

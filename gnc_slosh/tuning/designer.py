@@ -1,10 +1,10 @@
 r"""The point designer of ``gnc-slosh tune``: one design time, its neighbours, hard constraints.
 
 At each design time, the structured H-infinity problem of :mod:`gnc_slosh.synthesis.schedule`
-(disk-margin and complementary-sensitivity objective, :func:`~gnc_slosh.synthesis.schedule.
-design_point`) over the point and the points halfway to its neighbouring design times (the
+(disk-margin and complementary-sensitivity objective,
+:func:`~gnc_slosh.synthesis.schedule.design_point`) over the point and the points halfway to its neighbouring design times (the
 rule of :func:`~gnc_slosh.synthesis.schedule.design_model_times`, shared with
-:func:`~gnc_slosh.synthesis.schedule.design_schedule`), with the requirements as hard
+:func:`~gnc_slosh.synthesis.design_schedule`), with the requirements as hard
 constraints (:class:`gnc_slosh.synthesis.loopshape.LoopConstraints`: the Nichols exclusion
 region, the gain-stabilised bands and the crossover range, tightened by the design margins);
 the penalty factor grows tenfold (at most twice) while a constraint is still violated on the
@@ -13,7 +13,7 @@ With gain-stabilised bands, or when that design misses the constraints, a phase-
 (:func:`gnc_slosh.synthesis.feasibility.minimise_violation`, from the nearest design and from
 notched PD starts, :func:`gnc_slosh.synthesis.schedule.initial_notched`) finds a stabilising
 controller that meets them first; it starts the design, and is kept when the design leaves
-the feasible set.  A deadline (:func:`time.perf_counter` value) reaches every optimiser.
+the feasible set.  A deadline (``time.perf_counter()`` value) reaches every optimiser.
 """
 
 from __future__ import annotations
@@ -109,14 +109,14 @@ class PointDesigner:
         extra : sequence of control.StateSpace
             More models (dispersed vehicles).
         deadline : float, optional
-            A :func:`time.perf_counter` value: past it every optimiser stops at its next
+            A ``time.perf_counter()`` value: past it every optimiser stops at its next
             iteration and the best point so far is kept.
 
         Returns
         -------
         tuple
             ``(theta, gamma, violation)``; ``self.finished`` is the
-            :func:`time.perf_counter` value at which it returned.
+            ``time.perf_counter()`` value at which it returned.
         """
         self.deadline = deadline
         try:

@@ -2,8 +2,8 @@ r"""The design iteration of ``gnc-slosh tune``: design at design points, verify 
 trajectory, add the worst time of each run of failing times, repeat.
 
 Design: :class:`gnc_slosh.tuning.designer.PointDesigner`.  Verification:
-:func:`gnc_slosh.tuning.verify.verify`; with a ``[dispersions]`` table the dispersed samples
-are verified too (:mod:`gnc_slosh.tuning.dispersed`).  The time limit is checked before each
+:func:`gnc_slosh.tuning.verify`; with a ``[dispersions]`` table the dispersed samples
+are verified too (``gnc_slosh.tuning.dispersed``).  The time limit is checked before each
 design point and inside every optimiser (the deadline of the designer); the verification of
 what the design has then follows.
 """
@@ -24,7 +24,7 @@ from ..synthesis.schedule import schedule_neighbours
 from .deficits import deficit_text
 from .designer import PointDesigner, refinement_times, schedule_controller, snap
 from .dispersed import DispersedVerification, sample_model, verify_dispersed
-from .verify import Verification, verification_times, verify
+from .verification import Verification, verification_times, verify
 
 if TYPE_CHECKING:
     from ..description.requirements import TuneRequirements
@@ -50,7 +50,7 @@ class StopReason(enum.Enum):
     value : str
         A member's value (``StopReason("time limit") is StopReason.TIME_LIMIT``).
     names, module, qualname, type, start, boundary : optional
-        The functional API of :class:`enum.Enum` (not used here).
+        The functional API of ``enum.Enum`` (not used here).
     """
 
     #: The verification holds at every time.
@@ -106,7 +106,7 @@ class HistoryEntry:
     binding_time : float or None
         Its time, s.
     deficit : float or None
-        Its deficit (units of :data:`gnc_slosh.tuning.deficits.UNITS`).
+        Its deficit (units of ``gnc_slosh.tuning.UNITS``).
     elapsed_s : float
         Wall-clock time since the start of the run, s.
     dispersed_failing, dispersed_samples : int or None
@@ -233,7 +233,7 @@ def tune(vehicle: Vehicle, req: TuneRequirements, *, time_limit: float | None = 
     :class:`~gnc_slosh.tuning.designer.PointDesigner` (Apkarian & Noll 2006, with the Nichols
     region, gain bands and crossover range as hard constraints, EUCASS 2023 Fig. 7); the
     schedule interpolates the parameters linearly in time and is verified by the margins
-    engine at every trajectory time (:func:`~gnc_slosh.tuning.verify.verify`).  With
+    engine at every trajectory time (:func:`~gnc_slosh.tuning.verify`).  With
     ``times = "auto"`` the worst time of each run of failing times
     (:func:`~gnc_slosh.tuning.designer.refinement_times`) joins the design set until the
     verification holds, ``max_points`` is reached, the time limit passes or no progress is

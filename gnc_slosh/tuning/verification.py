@@ -2,8 +2,8 @@ r"""Verification of a scheduled controller against tuning requirements at every 
 
 The scheduled controller (gains and sections interpolated linearly in time) on the stacked
 model of every trajectory time, margins by the engine of ``gnc-slosh margins``
-(:func:`gnc_slosh.analysis.loop.controller_margins`, exact delay), gain bands and crossovers
-from its refined-grid responses; deficits by :func:`gnc_slosh.tuning.deficits.margin_deficits`.
+(:func:`gnc_slosh.analysis.controller_margins`, exact delay), gain bands and crossovers
+from its refined-grid responses; deficits by :func:`gnc_slosh.tuning.margin_deficits`.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ class Verification:
     stack : MarginStack
         Margins of the scheduled controller at the trajectory times.
     deficits : dict of str to ndarray, shape (N,)
-        Per requirement, by how much it is missed at each time (units in :data:`UNITS`;
+        Per requirement, by how much it is missed at each time (units in ``UNITS``;
         <= 0 met, ``inf`` where the closed loop is unstable).  Gain bands are named
         ``gain_band:<name or index>``.
     band_gain_db : dict of str to ndarray, shape (N,)
@@ -54,7 +54,7 @@ class Verification:
         Returns
         -------
         ndarray, shape (N,)
-            Deficits divided by :data:`~gnc_slosh.tuning.deficits.SCALES`, largest per time.
+            Deficits divided by ``SCALES``, largest per time.
         """
         return np.max([d / SCALES[k.split(":")[0]] for k, d in self.deficits.items()], axis=0)
 
@@ -100,8 +100,8 @@ def verify(vehicle, ctrl, req, times=None) -> Verification:
 
     Notes
     -----
-    Margins by :func:`gnc_slosh.analysis.loop.controller_margins` (exact delay, the engine of
-    ``gnc-slosh margins``); deficits by :func:`gnc_slosh.tuning.deficits.margin_deficits`;
+    Margins by :func:`gnc_slosh.analysis.controller_margins` (exact delay, the engine of
+    ``gnc-slosh margins``); deficits by :func:`gnc_slosh.tuning.margin_deficits`;
     band gains are the peak of :math:`|L|` on the engine's refined grid in each band, the
     crossover deficit :math:`\\max(\\log_{10}(\\omega_{lo}/\\omega_1),
     \\log_{10}(\\omega_n/\\omega_{hi}))` decades.
