@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import InitVar, dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import InputError
 from ._fields import Check, set_fields
@@ -91,8 +92,9 @@ class MarginRequirements:
         """Upper and lower gain margins equal."""
         return self.gain_margin_upper_db == self.gain_margin_lower_db
 
-    def deficits(self, stable, gain_margin_upper_db, gain_margin_lower_db, phase_margin_deg,
-                 disk_margin, delay_margin) -> "MarginDeficits":
+    def deficits(self, stable: ArrayLike, gain_margin_upper_db: ArrayLike,
+                 gain_margin_lower_db: ArrayLike, phase_margin_deg: ArrayLike,
+                 disk_margin: ArrayLike, delay_margin: ArrayLike) -> "MarginDeficits":
         """Signed deficits of margins of any common shape.
 
         Parameters

@@ -38,7 +38,7 @@ Gains are designed at the breakpoints and interpolated linearly in time by
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
@@ -497,7 +497,7 @@ def default_t_weight(bandwidth: float = 8.0) -> control.StateSpace:
     return complementary_weight(bandwidth, peak=2.0, high_freq=0.5)
 
 
-def schedule_neighbours(times, t: float) -> list[float]:
+def schedule_neighbours(times: Iterable[float], t: float) -> list[float]:
     """The design times next to ``t`` in ``times`` (one each side, where there is one).
 
     Parameters
@@ -517,7 +517,7 @@ def schedule_neighbours(times, t: float) -> list[float]:
     return ordered[max(i - 1, 0):i] + ordered[i + 1:i + 2]
 
 
-def design_model_times(t: float, neighbours) -> list[float]:
+def design_model_times(t: float, neighbours: Iterable[float]) -> list[float]:
     """Times of the models one design point is designed for: the point, then halfway to each
     neighbour.
 

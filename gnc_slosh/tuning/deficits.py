@@ -10,7 +10,13 @@ from __future__ import annotations
 
 import math
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    from ..description.margin_requirements import MarginRequirements
 
 __all__ = ["SCALES", "UNITS", "margin_deficits", "deficit_text"]
 
@@ -24,7 +30,9 @@ UNITS = {"stability": "", "gain_margin_upper": "dB", "gain_margin_lower": "dB",
          "crossover": "decades", "gain_band": "dB"}
 
 
-def margin_deficits(goals, stable, gm_upper_db, gm_lower_db, pm_deg, disk, delay) -> dict:
+def margin_deficits(goals: MarginRequirements, stable: ArrayLike, gm_upper_db: ArrayLike,
+                    gm_lower_db: ArrayLike, pm_deg: ArrayLike, disk: ArrayLike,
+                    delay: ArrayLike) -> dict:
     """Deficits of the margin goals that are set, for margins of any common shape.
 
     Parameters
@@ -56,7 +64,7 @@ def margin_deficits(goals, stable, gm_upper_db, gm_lower_db, pm_deg, disk, delay
     return goals.deficits(stable, gm_upper_db, gm_lower_db, pm_deg, disk, delay).required
 
 
-def deficit_text(name, amount) -> str:
+def deficit_text(name: str, amount: float) -> str:
     """A deficit in words: ``'phase_margin short by 3.2 deg'`` (or ``'closed loop unstable'``).
 
     Parameters

@@ -20,8 +20,11 @@ from __future__ import annotations
 
 import time
 import warnings
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import SolverError
 from ..models.stack import pitch_plane_models
@@ -32,10 +35,16 @@ from ..synthesis.schedule import (attitude_block, attitude_design_plant, default
                                   design_model_times, design_point, initial_notched, initial_pd,
                                   scheduled_controller, section_bounds)
 
+if TYPE_CHECKING:
+    from ..description.controller import Controller
+    from ..description.requirements import TuneRequirements
+    from ..description.vehicle import Vehicle
+    from .verification import Verification
+
 __all__ = ["PointDesigner", "refinement_times", "schedule_controller", "snap"]
 
 
-def snap(vehicle, t):
+def snap(vehicle: Vehicle, t: float) -> float:
     """The trajectory time nearest ``t``.
 
     Parameters
@@ -65,7 +74,7 @@ class PointDesigner:
         The requirements (the Nichols region and bands tightened by the design margins).
     """
 
-    def __init__(self, vehicle, req):
+    def __init__(self, vehicle: Vehicle, req: TuneRequirements) -> None:
         self.vehicle, self.req = vehicle, req
         m, opt = req.margins, req.design
         self.sections = req.structure.sections
@@ -80,7 +89,7 @@ class PointDesigner:
         self.deadline: float | None = None
         self.finished: float | None = None
 
-    def models(self, times):
+    def models(self, times: Sequence[float]) -> list:
         """Pitch-plane models at ``times``.
 
         Parameters
@@ -95,7 +104,8 @@ class PointDesigner:
         st = pitch_plane_models(frozen_time_properties(self.vehicle, np.asarray(times, float)))
         return [st.at(i) for i in range(len(times))]
 
-    def design(self, t, neighbours, theta0, extra=(), deadline=None):
+    def design(self, t: float, neighbours: list[float], theta0: np.ndarray | list | None,
+               extra: Sequence = (), deadline: float | None = None) -> tuple:
         """One design point.
 
         Parameters
@@ -236,7 +246,8 @@ class PointDesigner:
 
 
 
-def refinement_times(traj, v, designs, batch):
+def refinement_times(traj: np.ndarray, v: Verification, designs: Mapping[float, Any],
+                     batch: int) -> list[float]:
     """New design times from a failing verification.
 
     Parameters
@@ -279,7 +290,7 @@ def refinement_times(traj, v, designs, batch):
 
 
 
-def schedule_controller(req, designs):
+def schedule_controller(req: TuneRequirements, designs: Mapping[float, tuple]) -> Controller:
     """The scheduled controller of the design points.
 
     Parameters

@@ -24,7 +24,9 @@ the file enter the verification only).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
+import control
 import numpy as np
 
 from ..dispersions import Context, DispersionResult, met_with, run_dispersions
@@ -32,6 +34,11 @@ from ..dispersions.perturb import flatten, perturbed_properties
 from ..dispersions.spec import DispersionSpec
 from ..models.stack import pitch_plane_models
 from .deficits import SCALES, margin_deficits
+
+if TYPE_CHECKING:
+    from ..description.controller import Controller
+    from ..description.requirements import TuneRequirements
+    from ..description.vehicle import Vehicle
 
 __all__ = ["DispersedVerification", "verify_dispersed", "sample_model"]
 
@@ -88,7 +95,8 @@ class DispersedVerification:
                 for s in order[:count]]
 
 
-def verify_dispersed(vehicle, ctrl, req, spec: DispersionSpec) -> DispersedVerification:
+def verify_dispersed(vehicle: Vehicle, ctrl: Controller, req: TuneRequirements,
+                     spec: DispersionSpec) -> DispersedVerification:
     """Check the margin goals of ``req`` for ``ctrl`` on every sample of ``spec``.
 
     Parameters
@@ -123,7 +131,7 @@ def verify_dispersed(vehicle, ctrl, req, spec: DispersionSpec) -> DispersedVerif
                                                          spec.confidence)))
 
 
-def sample_model(ctx: Context, values: np.ndarray, k: int):
+def sample_model(ctx: Context, values: np.ndarray, k: int) -> control.StateSpace:
     """Pitch-plane model of one dispersed vehicle at one time.
 
     Parameters

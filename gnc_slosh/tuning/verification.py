@@ -10,12 +10,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..analysis.loop import controller_margins
 from ..analysis.margins import MarginStack, point_response
 from .deficits import SCALES, margin_deficits
+
+if TYPE_CHECKING:
+    from ..description.controller import Controller
+    from ..description.requirements import TuneRequirements
+    from ..description.vehicle import Vehicle
 
 __all__ = ["Verification", "verify", "verification_times"]
 
@@ -58,7 +65,7 @@ class Verification:
         """
         return np.max([d / SCALES[k.split(":")[0]] for k, d in self.deficits.items()], axis=0)
 
-    def binding(self):
+    def binding(self) -> tuple:
         """The binding requirement: the largest scaled deficit (the least slack one when every
         requirement is met).
 
@@ -80,7 +87,8 @@ class Verification:
 
 
 
-def verify(vehicle, ctrl, req, times=None) -> Verification:
+def verify(vehicle: Vehicle, ctrl: Controller, req: TuneRequirements,
+           times: ArrayLike | None = None) -> Verification:
     """Check tuning requirements for a scheduled controller at every trajectory time.
 
     Parameters
@@ -144,7 +152,7 @@ def verify(vehicle, ctrl, req, times=None) -> Verification:
 
 
 
-def verification_times(traj, step):
+def verification_times(traj: np.ndarray, step: float) -> np.ndarray:
     """The trajectory times, and with ``step > 0`` a grid of that step between them.
 
     Parameters
