@@ -226,9 +226,11 @@ def minimise_violation(constraints: LoopConstraints, plants: Sequence[control.St
     imaginary axis takes the loop through the critical point over a band narrower than any
     fixed grid spacing, and is seen there instead (its violation tends to that of the critical
     point; the resonance is close to the local maximiser in frequency, where by Danskin's
-    theorem the gradient in :math:`\\theta` is that of the local maximum).  A stage's end point replaces the current point only when its largest violation
-    (grid and resonances) is not larger, so no start ends worse than it began; the result is
-    the start whose end point has the smallest such violation on the (refined) grid.
+    theorem the gradient in :math:`\\theta` is that of the local maximum).  Each stage starts
+    from the last stable stage end (the continuation), and a start returns the best of its
+    stage ends and itself by the largest violation (grid and resonances), so no start ends
+    worse than it began; the result is the start whose end point has the smallest such
+    violation on the (refined) grid.
     """
     block = constraints.block
     starts = [np.asarray(s, float).ravel() for s in starts]
@@ -269,6 +271,7 @@ def minimise_violation(constraints: LoopConstraints, plants: Sequence[control.St
             raise StopIteration   # (scipy >= 1.11: minimize returns the current iterate)
 
     def solve(th, stages):
+        best, w_best = th, exact(th)
         for beta in stages:
             if late():
                 break
@@ -291,9 +294,12 @@ def minimise_violation(constraints: LoopConstraints, plants: Sequence[control.St
                 return val, grad
             r = minimize(fun, th, jac=True, method="L-BFGS-B", bounds=box,
                          options={"maxiter": max_iter}, callback=callback)
-            if exact(r.x) <= exact(th):   # (monotone: a stage never makes the start worse)
+            w = exact(r.x)
+            if np.isfinite(w):   # stable: the continuation goes on from the stage's end
                 th = r.x
-        return th
+                if w <= w_best:   # (and the best end is returned: never worse than the start)
+                    best, w_best = r.x, w
+        return best
 
     best = None
     for k, th in enumerate(starts):
