@@ -336,7 +336,8 @@ def hinfstruct(P: control.StateSpace | Sequence[control.StateSpace], block: Bloc
                init_scale: float = 1.0, max_iter: int = 400, ftol: float = 1e-9,
                stability_margin: float = 1e-7,
                theta_bound: float | tuple[ArrayLike, ArrayLike] | None = None,
-               penalty: Callable | None = None) -> HinfStructResult:
+               penalty: Callable | None = None,
+               deadline: float | None = None) -> HinfStructResult:
     r"""Structured H-infinity synthesis: tune ``block`` to minimise the worst-case norm.
 
     Parameters
@@ -376,6 +377,10 @@ def hinfstruct(P: control.StateSpace | Sequence[control.StateSpace], block: Bloc
         constraints added to the objective of stabilising points (e.g.
         :class:`gnc_slosh.synthesis.loopshape.LoopConstraints`); ``start_gammas`` then hold
         the penalised objective, ``gamma`` stays the verified norm.
+    deadline : float, optional
+        A ``time.perf_counter()`` value: once it has passed, every BFGS run stops at its next
+        iteration and no further start begins; the best design so far is verified and returned
+        (a time limit checked inside the optimiser, not only between designs).
 
     Returns
     -------
@@ -417,7 +422,7 @@ def hinfstruct(P: control.StateSpace | Sequence[control.StateSpace], block: Bloc
     theta, start_gammas = _multistart(aug, x_starts, _objectives(aug, stability_margin, penalty,
                                                                  bounds),
                                       max_iter=max_iter, ftol=ftol,
-                                      stability_margin=stability_margin)
+                                      stability_margin=stability_margin, deadline=deadline)
     if theta is None:
         raise SolverError(f"hinfstruct: none of the {starts} starts found a controller of the "
                           f"structure {block!r} that stabilises every plant; try more starts, "
@@ -437,7 +442,7 @@ def hinfstruct(P: control.StateSpace | Sequence[control.StateSpace], block: Bloc
                 r = hinfstruct(P, block, nmeas, ncon, starts=starts, seed=seed, theta0=theta0,
                                init_scale=init_scale, max_iter=max_iter, ftol=ftol,
                                stability_margin=stability_margin, theta_bound=limit,
-                               penalty=penalty)
+                               penalty=penalty, deadline=deadline)
             reason = _unbounded_reason(parts, block, r, singular, big=big, fast=fast,
                                        limit=limit)
             warnings.warn(f"hinfstruct: singular problem ({reason})", UserWarning, stacklevel=2)
@@ -524,7 +529,8 @@ def _objectives(aug, stability_margin, penalty, bounds):
     return bounded(penalised), bounded(aug.abscissa)
 
 
-def _multistart(aug, x_starts, objectives, *, max_iter, ftol, stability_margin):
+def _multistart(aug, x_starts, objectives, *, max_iter, ftol, stability_margin,
+                deadline=None):
     """Each start: BFGS on the spectral abscissa until stabilising (if it is not), then on the
     H-infinity objective.  Returns the best parameters (None: no start stabilised) and each
     start's objective (inf where it did not stabilise)."""
@@ -532,15 +538,21 @@ def _multistart(aug, x_starts, objectives, *, max_iter, ftol, stability_margin):
     target = -max(10.0 * stability_margin, 1e-3)
     best = (np.inf, None)
     start_gammas = np.full(len(x_starts), np.inf)
+
+    def late() -> bool:
+        return deadline is not None and time.perf_counter() > deadline
+
     for s, x in enumerate(x_starts):
+        if best[1] is not None and late():
+            break
         aug.hints = [None] * len(aug.plants)
         alpha, _ = aug.abscissa(x)
         if alpha >= target:
             x, alpha = _bfgs(f_alpha, x, max_iter=max_iter, ftol=0.0,
-                             stop=lambda f: f < target)
+                             stop=lambda f: f < target or late())
             if not alpha < -stability_margin:
                 continue
-        x, f = _bfgs(f_hinf, x, max_iter=max_iter, ftol=ftol)
+        x, f = _bfgs(f_hinf, x, max_iter=max_iter, ftol=ftol, stop=lambda f: late())
         start_gammas[s] = f
         if f < best[0]:
             best = (f, x)
