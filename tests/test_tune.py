@@ -203,11 +203,14 @@ def test_tune_small_problem_agrees_with_margins(tmp_path, capsys):
 
 @pytest.mark.filterwarnings("ignore::UserWarning")
 def test_infeasible_requirements_end_in_bounded_time_with_exit_1(tmp_path, capsys):
-    """20 dB / 80 deg with a PD: exit 1 once the time limit is reached (checked after each
-    verification: the two initial designs run), the best design written with its binding
-    requirement."""
+    """20 dB / 80 deg with every gain crossover in 5-10 rad/s: infeasible by physics (the
+    20 ms delay and the 40 rad/s, 0.7 servo alone lag 5.7 + 10 deg at 5 rad/s, so a PD on the
+    rigid vehicle gets at most 74 deg there; a faster phase 1 met 20 dB / 80 deg with a slow
+    crossover, which the test assumed impossible).  Exit 1 once the time limit is reached
+    (the two initial designs run), the best design written with its binding requirement."""
     out = tmp_path / "tune"
     req = _req(tmp_path, gm=20, pm=80)
+    req.write_text(req.read_text() + "[crossover]\nomega_min = 5.0\nomega_max = 10.0\n")
     code = main(["tune", str(tmp_path / "tiny.toml"), "--requirements", str(req),
                  "--out", str(out), "--quiet", "--time-limit", "1"])
     assert code == 1
