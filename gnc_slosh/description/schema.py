@@ -410,6 +410,97 @@ _SECTIONS = [
         _k("justification", _S, "-", REQUIRED, "not empty",
            "Where this range comes from (a source or 'engineering estimate: ...')."),
     )),
+    Section("scenario", "top level", "The simulation scenario file (TOML) of ``gnc-slosh "
+            "simulate``: time span, flight computer, actuator limits, sensors, initial "
+            "states, wind and time-response limits.", (
+        _k("name", _S, "-", "file name", "", "Scenario name (shown in the report)."),
+        _k("provenance", _T, "-", "{}", "free-form table", "Source, notes, references."),
+        _k("controller", _S, "-", "none (open loop)", "a controller file (relative to this "
+           "file) or a bundled name", "The flight computer's control law; absent: TVC held "
+           "at zero."),
+        _k("time", _T, "-", REQUIRED, "", "Simulated time span."),
+        _k("flight_computer", _T, "-", "100 Hz", "", "Frame rate of the discrete controller."),
+        _k("actuator", _T, "-", "see [actuator]", "", "TVC limits."),
+        _k("sensors", _T, "-", "no noise, no bias", "", "IMU noise and bias."),
+        _k("initial", _T, "-", "all zero", "state names of the pitch-plane model",
+           "Initial states (theta, theta_dot, z, z_dot, slosh_<mode>, slosh_<mode>_dot, "
+           "bend_<mode>, bend_<mode>_dot, x_axial, x_axial_dot, actuator_delta, "
+           "actuator_rate), SI."),
+        _k("wind", _T, "-", "none", "", "Steady wind, altitude profile and gusts."),
+        _k("requirements", _T, "-", "none", "", "Time-response limits (each checked when "
+           "given)."),
+        _k("integration", _T, "-", "automatic step", "", "Integrator options."),
+    )),
+    Section("scenario.time", "[time]", "The simulated span; with ``freeze_at`` every "
+            "parameter (mass properties, slosh, bending, aerodynamics, altitude, gains and "
+            "filters) is held at that trajectory time.", (
+        _k("start", _N, "s", "0", "inside the trajectory", "Start time."),
+        _k("end", _N, "s", REQUIRED, "> start, inside the trajectory", "End time."),
+        _k("freeze_at", _N, "s", "none", "inside the trajectory", "Frozen-time run."),
+    )),
+    Section("scenario.flight_computer", "[flight_computer]", "The controller runs once per "
+            "frame (zero-order hold, its pure delay, filters by Tustin prewarped at notch "
+            "frequencies).", (
+        _k("rate_hz", _N, "Hz", "100", "> 0", "Frame rate."),
+    )),
+    Section("scenario.actuator", "[actuator]", "TVC servo limits (its dynamics come from the "
+            "controller file).", (
+        _k("max_rate", _N, "rad/s", "0.5", "> 0", "Gimbal rate limit (default: an "
+           "engineering estimate, about 29 deg/s)."),
+        _k("max_deflection", _N, "rad", "engine.max_deflection", "in (0, pi/2)",
+           "Position limit."),
+    )),
+    Section("scenario.sensors", "[sensors]", "IMU errors: Gaussian noise per frame "
+            "(standard deviation) from a seeded generator, and a constant bias.", (
+        _k("theta_imu_noise", _N, "rad", "0", ">= 0", "Attitude noise."),
+        _k("theta_dot_imu_noise", _N, "rad/s", "0", ">= 0", "Rate noise."),
+        _k("theta_imu_bias", _N, "rad", "0", "finite", "Attitude bias."),
+        _k("theta_dot_imu_bias", _N, "rad/s", "0", "finite", "Rate bias."),
+        _k("seed", _I, "-", "0", ">= 0", "Noise seed (sample i uses [seed, i])."),
+    )),
+    Section("scenario.wind", "[wind]", "Wind against the trajectory's altitude (or time); "
+            "the sum of the steady value, the profile and the gusts.  With "
+            "``projection = 'normal'`` a value is the horizontal wind in the pitch plane, "
+            "positive blowing downrange (tailwind), negative a headwind, and enters as "
+            "v_wind = W sin(gamma) with gamma the flight-path angle (sin gamma = (dh/dt)/V); "
+            "with 'lateral' it is v_wind itself (+z).", (
+        _k("steady", _N, "m/s", "0", "finite", "Steady wind."),
+        _k("profile", _S, "-", "none", "a CSV file (relative to this file)",
+           "Columns 'altitude [m]', 'wind [m/s]'; linear in altitude, held beyond its ends."),
+        _k("projection", _S, "-", "normal", "normal, lateral", "How values enter."),
+        _k("gusts", _A, "-", "none", "", "1-cos gusts, [[wind.gusts]]."),
+    )),
+    Section("scenario.wind.gusts", "[[wind.gusts]]", "A discrete gust "
+            "W = (A/2)(1 - cos(2 pi s / l)) for 0 <= s <= l, with s the altitude above the "
+            "onset (length l) or the time since the onset (duration l).", (
+        _k("amplitude", _N, "m/s", REQUIRED, "finite", "Peak A."),
+        _k("length", _N, "m", "or duration", "> 0", "Gust length in altitude."),
+        _k("duration", _N, "s", "or length", "> 0", "Gust duration."),
+        _k("onset_altitude", _N, "m", "or onset_time", "finite", "Start altitude."),
+        _k("onset_time", _N, "s", "or onset_altitude", "finite", "Start time."),
+    )),
+    Section("scenario.requirements", "[requirements]", "Time-response limits; a peak above "
+            "a limit is a violation (``gnc-slosh simulate`` exits 1).", (
+        _k("max_q_alpha", _N, "Pa rad", "none", "> 0", "Largest |q alpha|."),
+        _k("q_alpha_envelope", _T, "-", "none", "", "q alpha limit vs Mach or time."),
+        _k("max_delta_tvc", _N, "rad", "none", "> 0", "Largest |delta_tvc|."),
+        _k("max_delta_tvc_rate", _N, "rad/s", "none", "> 0", "Largest gimbal rate."),
+        _k("max_slosh_angle", _N, "rad", "none", "> 0", "Largest active pendulum angle."),
+        _k("max_attitude_error", _N, "rad", "none", "> 0", "Largest |theta|."),
+        _k("max_alpha", _N, "rad", "none", "> 0", "Largest |alpha|."),
+    )),
+    Section("scenario.requirements.q_alpha_envelope", "[requirements.q_alpha_envelope]",
+            "The q alpha limit, linear in its abscissa and held beyond its ends.", (
+        _k("mach", _L, "-", "or time", "increasing", "Mach breakpoints."),
+        _k("time", _L, "s", "or mach", "increasing", "Time breakpoints."),
+        _k("q_alpha", _L, "Pa rad", REQUIRED, "> 0; 1 or len(abscissa) entries", "Limit."),
+    )),
+    Section("scenario.integration", "[integration]", "The fixed-step RK4 integrator: the "
+            "step is the frame divided into the fewest substeps that keep omega_max h <= "
+            "0.2 (omega_max: the fastest bending, slosh or servo mode) and place the delay on "
+            "a substep.", (
+        _k("max_step", _N, "s", "automatic", "> 0", "Cap on the step."),
+    )),
 ]
 
 #: Every section by its dotted name (``"vehicle.tanks"``, ``"controller.gains"``, ...).
@@ -464,7 +555,8 @@ def keys(name: str) -> tuple[str, ...]:
 
 _FILES = {"vehicle": "Vehicle file (TOML)", "controller": "Controller file (TOML)",
           "trajectory": "Trajectory file (CSV)", "dispersions": "Dispersion file (TOML)",
-          "requirements": "Tuning requirements file (TOML)"}
+          "requirements": "Tuning requirements file (TOML)",
+          "scenario": "Simulation scenario file (TOML)"}
 
 
 _NONE = "\u2014"   # an em dash: no unit ("-" would open a nested list in a list-table)

@@ -1,0 +1,99 @@
+r"""The flight computer: a controller file run as a discrete, scheduled control law.
+
+The continuous controller of :mod:`gnc_slosh.models.loop_assembly` (the one ``gnc-slosh
+margins`` analyses: gains :meth:`GainSchedule.at`, each filter section by
+:func:`~gnc_slosh.models.loop_assembly.section_matrices` of :meth:`FilterSection.at`, in
+series) is evaluated at every frame time and each section is discretised there by Tustin
+(a ``notch`` section prewarped at its frequency).  Once per frame the computer reads the four
+sensed signals, updates the sections and outputs
+
+.. math:: \delta_{cmd,k} = -F_k\big[K_\theta\theta_{imu} + K_{\dot\theta}\dot\theta_{imu}
+          + K_z z + K_{\dot z}\dot z\big],
+
+held (zero-order hold) from :math:`t_k + \tau` (the controller's pure delay) to
+:math:`t_{k+1} + \tau`.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from .._core.discrete import tustin
+from ..description.controller import Controller
+from ..models.loop_assembly import section_matrices
+
+__all__ = ["FlightComputer"]
+
+
+class FlightComputer:
+    """A controller discretised at the frame times ``t_frames`` (period ``dt``).
+
+    Parameters
+    ----------
+    ctrl : Controller
+        Gains and filters (its actuator is simulated as a continuous servo, its delay by the
+        engine).
+    t_frames : ndarray, shape (F,)
+        The frame times at which gains and filters are scheduled, s (a frozen run passes the
+        frozen time for every frame).
+    dt : float
+        Frame period, s.
+
+    Notes
+    -----
+    Sections of kind ``notch`` are prewarped at their frequency when it is below 0.95 times
+    the Nyquist frequency :math:`\\pi/dt` (else plain Tustin, with a warning); other sections
+    use plain Tustin, which maps any stable section to a stable one.
+    """
+
+    def __init__(self, ctrl: Controller, t_frames: np.ndarray, dt: float):
+        t = np.asarray(t_frames, float)
+        self.gains = ctrl.gains.at(t)                     # (F, 4)
+        self.sections = []
+        nyq = np.pi / dt
+        for f in ctrl.filters:
+            p = f.at(t)
+            A, B, C, D = section_matrices(p[:, 0], p[:, 1], p[:, 2], p[:, 3])
+            w0 = None
+            if f.kind == "notch":
+                w0 = p[:, 2].copy()
+                high = w0 >= 0.95 * nyq
+                if np.any(high):
+                    warnings.warn(f"{ctrl.source}: notch at {float(w0[high].max()):g} rad/s is "
+                                  f"too close to the Nyquist frequency {nyq:g} rad/s of the "
+                                  "flight computer to be prewarped (plain Tustin there)",
+                                  stacklevel=2)
+                    w0[high] = np.nan
+            Ad, Bd, Cd, Dd = tustin(A, B, C, D, dt, w0)
+            self.sections.append((Ad, Bd[..., 0], Cd[:, 0, :], Dd[:, 0, 0]))
+
+    def initial_state(self, n_samples: int) -> list[np.ndarray]:
+        """Zero section states, one ``(S, 2)`` array per section."""
+        return [np.zeros((n_samples, 2)) for _ in self.sections]
+
+    def step(self, k: int, y: np.ndarray, states: list[np.ndarray]) -> np.ndarray:
+        """One frame: the command from the sensed signals ``y`` (S, 4); updates ``states``.
+
+        Parameters
+        ----------
+        k : int
+            Frame index.
+        y : ndarray, shape (S, 4)
+            ``theta_imu`` (rad), ``theta_dot_imu`` (rad/s), ``z`` (m), ``z_dot`` (m/s).
+        states : list of ndarray
+            Section states, updated in place.
+
+        Returns
+        -------
+        ndarray, shape (S,)
+            ``delta_tvc_cmd`` (rad), before the delay.
+        """
+        e = y @ self.gains[k]
+        for i, (Ad, Bd, Cd, Dd) in enumerate(self.sections):
+            x = states[i]
+            out = x @ Cd[k] + Dd[k] * e
+            states[i] = x @ Ad[k].T + Bd[k][None, :] * e[:, None]
+            e = out
+        return -e

@@ -1,0 +1,570 @@
+r"""Closed-loop simulation along the ascent: the time-varying nonlinear plant, a discrete
+flight computer, the TVC servo with limits, winds; batched over samples.
+
+Integration: explicit fourth-order Runge-Kutta with a fixed step :math:`h = T_c/n`, the frame
+period :math:`T_c` divided into the fewest substeps :math:`n` that keep
+:math:`\omega_{max}h \le 0.2` (:data:`OMEGA_H`; :math:`\omega_{max}` the fastest bending,
+active slosh or servo frequency along the run) and, when possible, put the controller's pure
+delay on a substep boundary (else it is rounded to the nearest substep).  The command of frame
+:math:`k` is held on :math:`[t_k + \tau, t_{k+1} + \tau)`; parameters and wind are evaluated
+at every Runge-Kutta stage time; the right-hand side is
+:func:`gnc_slosh._core.planar.planar_derivative` (also what the ``solve_ivp`` oracle of the
+tests integrates, through :meth:`Simulation.rhs`).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+
+from .. import conventions as cv
+from .._core.planar import PlanarArrays, planar_outputs, servo_derivative, state_size
+from .._core.planar_jit import full_derivative, pack, rk4_frame
+from ..description import load_vehicle
+from ..description.scenario import Scenario, load_scenario, scenario_from_dict
+from ..description.vehicle import Vehicle
+from ..errors import InputError
+from .computer import FlightComputer
+from .schedule import PlantSchedule, plant_schedule
+from .wind import WindFunction, scenario_wind
+
+__all__ = ["SimulationResult", "Simulation", "simulate", "prepare", "OMEGA_H", "SIGNALS"]
+
+#: Largest omega_max * h of the fixed RK4 step (amplitude error per step ~ (omega h)^6 / 144).
+OMEGA_H = 0.2
+#: Signals recorded besides the states (see :class:`SimulationResult`).
+SIGNALS = ("alpha", "theta_imu", "theta_dot_imu", "delta_tvc", "delta_tvc_rate",
+           "delta_tvc_cmd", "delta_tvc_cmd_undelayed", "v_wind", "dynamic_pressure",
+           "q_alpha", "mach", "altitude")
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """Time histories of a simulation (one run, or a batch on a leading sample axis).
+
+    Attributes
+    ----------
+    t : ndarray, shape (n_t,)
+        Record times, s (every ``record_every`` frames, and the final time).
+    signals : dict of str to ndarray
+        Shape ``(n_t,)`` for one run, ``(S, n_t)`` for a batch: every state by its name
+        (:attr:`state_names`, SI) and ``alpha`` (rad, exact atan2 form), ``theta_imu``,
+        ``theta_dot_imu`` (rad, rad/s, bending slope included, without sensor errors),
+        ``delta_tvc`` (gimbal, rad), ``delta_tvc_rate`` (rad/s), ``delta_tvc_cmd`` (servo
+        input: the delayed, held command, rad), ``delta_tvc_cmd_undelayed`` (the flight
+        computer's output, rad), ``v_wind`` (m/s), ``dynamic_pressure`` (air-relative,
+        Pa), ``q_alpha`` (Pa rad), ``mach``, ``altitude`` (nominal, m).
+    peaks : dict of str to ndarray
+        Per sample (shape (S,), or scalars for one run): ``<signal>`` the largest absolute
+        value over every substep end for ``delta_tvc``, ``delta_tvc_rate`` and over every
+        frame for ``alpha``, ``q_alpha``, ``theta``, ``slosh`` (active modes); and
+        ``<signal>_time`` when it occurred (s).
+    time_saturated : dict of str to ndarray
+        Time spent at the position limit (``position``) and at the rate limit (``rate``), s.
+    state_names, slosh_names, bending_names : tuple of str
+    slosh_active : ndarray, shape (n_t, n_slosh)
+        Mode has mass at the record time.
+    max_deflection, max_rate : float
+        The TVC limits, rad and rad/s.
+    step, rate_hz : float
+        Integration step (s) and flight-computer rate (Hz).
+    substeps : int
+        RK4 steps per frame.
+    scenario : Scenario
+    vehicle_source : str
+    """
+
+    t: np.ndarray
+    signals: dict[str, np.ndarray]
+    peaks: dict[str, Any]
+    time_saturated: dict[str, Any]
+    state_names: tuple[str, ...]
+    slosh_names: tuple[str, ...]
+    bending_names: tuple[str, ...]
+    slosh_active: np.ndarray
+    max_deflection: float
+    max_rate: float
+    step: float
+    rate_hz: float
+    substeps: int
+    scenario: Scenario
+    vehicle_source: str
+    batch: bool = False
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """The time history of signal ``name`` (KeyError naming the valid ones)."""
+        try:
+            return self.signals[name]
+        except KeyError:
+            raise KeyError(f"no signal {name!r}; signals: {', '.join(self.signals)}") from None
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Every signal name."""
+        return tuple(self.signals)
+
+
+@dataclass(frozen=True, eq=False)
+class Simulation:
+    """A prepared simulation: plant schedule, flight computer, wind, step (see :func:`prepare`).
+
+    :meth:`rhs` is the continuous right-hand side with a given held command, the one the
+    fixed-step integrator uses (for ``scipy.integrate.solve_ivp`` oracles).
+    """
+
+    scenario: Scenario
+    vehicle: Vehicle
+    schedule: PlantSchedule
+    computer: FlightComputer | None
+    wind: WindFunction
+    dt: float
+    n_frames: int
+    substeps: int
+    delay_substeps: int
+    servo: tuple[float, float | None] | None
+    max_deflection: float
+    max_rate: float
+    state_names: tuple[str, ...]
+    n_plant: int
+    _alt: Any = field(repr=False, default=None)
+
+    @property
+    def h(self) -> float:
+        """Integration step, s."""
+        return self.dt / self.substeps
+
+    @property
+    def t_frames(self) -> np.ndarray:
+        """Frame times, s."""
+        return self.scenario.start + self.dt * np.arange(self.n_frames)
+
+    def param_time(self, t: np.ndarray) -> np.ndarray:
+        """Trajectory time of the parameters at simulation time ``t`` (the frozen time in a
+        frozen run)."""
+        t = np.asarray(t, float)
+        return t if self.schedule.freeze_at is None else np.full(t.shape, self.schedule.freeze_at)
+
+    def wind_at(self, t: np.ndarray) -> np.ndarray:
+        """``v_wind`` (m/s) at simulation times ``t`` (projection of the scenario applied)."""
+        t = np.asarray(t, float)
+        tp = self.param_time(t)
+        alt = self._alt(tp)
+        w = self.wind(t, alt)
+        if self.scenario.wind.projection == "normal":
+            w = w * self.schedule.climb_sine(tp)
+        return w
+
+    def arrays_at(self, t: float) -> PlanarArrays:
+        """Plant parameters at simulation time ``t``."""
+        return self.schedule.arrays(self.schedule.table(self.param_time(np.array([t])))[0])
+
+    def rhs(self, t: float, y: np.ndarray, cmd: float) -> np.ndarray:
+        """Derivative of the full state (plant then servo) of one run with command ``cmd``.
+
+        Parameters
+        ----------
+        t : float
+            Simulation time, s.
+        y : ndarray, shape (n,)
+            Plant states, then servo states (:attr:`state_names`).
+        cmd : float
+            The held servo input (delayed command), rad.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            The compiled right-hand side that :func:`gnc_slosh._core.planar_jit.rk4_frame`
+            integrates, with parameters and wind at ``t``.
+        """
+        sched = self.schedule
+        prm = pack(sched.arrays(sched.table(self.param_time(np.array([t])))[0]))
+        vw = float(self.wind_at(np.array([t]))[0])
+        na = len(self.state_names) - self.n_plant
+        om, ze = (self.servo[0], -1.0 if self.servo[1] is None else self.servo[1]) \
+            if self.servo is not None else (0.0, -1.0)
+        c = float(cmd) if self.computer is not None else 0.0
+        return full_derivative(np.asarray(y, float), prm, sched.n_slosh, sched.n_bend, na, c,
+                               vw, om, ze, self.max_deflection, self.max_rate)
+
+
+def _scenario(scenario) -> Scenario:
+    if isinstance(scenario, Scenario):
+        return scenario
+    if isinstance(scenario, Mapping):
+        return scenario_from_dict(scenario, "<scenario>")
+    if isinstance(scenario, (str, os.PathLike)):
+        from ..description.bundled import resolve
+        return load_scenario(resolve(scenario, "scenario"))
+    raise InputError("simulate", "scenario", type(scenario).__name__,
+                     "must be a Scenario, a path or a mapping with the scenario file's keys")
+
+
+def _vehicle(vehicle) -> Vehicle:
+    if isinstance(vehicle, Vehicle):
+        return vehicle
+    if isinstance(vehicle, (str, os.PathLike)):
+        from ..description.bundled import resolve
+        return load_vehicle(resolve(vehicle, "vehicle"))
+    raise InputError("simulate", "vehicle", type(vehicle).__name__,
+                     "must be a Vehicle or a path")
+
+
+def prepare(vehicle: Vehicle | str | os.PathLike[str],
+            scenario: Scenario | Mapping[str, Any] | str | os.PathLike[str], *,
+            wind: WindFunction | None = None) -> Simulation:
+    """Check a vehicle and a scenario together and set up their simulation.
+
+    Parameters
+    ----------
+    vehicle : Vehicle or path
+        The vehicle (a path or bundled name is loaded).
+    scenario : Scenario, mapping or path
+        The scenario (a mapping has the scenario file's keys).
+    wind : callable, optional
+        ``wind(t, altitude) -> W`` (m/s) replacing the scenario's wind (projection as the
+        scenario says).
+
+    Returns
+    -------
+    Simulation
+        Plant schedule, flight computer, step and state layout.
+
+    Raises
+    ------
+    InputError
+        Times outside the trajectory or the gain schedule, a controller IMU station that
+        differs from the vehicle's.
+    """
+    sc, veh = _scenario(scenario), _vehicle(vehicle)
+    span = None if sc.freeze_at is not None else (sc.start, sc.end)
+    sched = plant_schedule(veh, freeze_at=sc.freeze_at, span=span)
+    dt = 1.0 / sc.rate_hz
+    n_frames = max(1, int(round((sc.end - sc.start) / dt)))
+    ctrl = sc.controller
+    t_frames = sc.start + dt * np.arange(n_frames)
+    comp = None
+    servo = None
+    delay = 0.0
+    if ctrl is not None:
+        tq = t_frames if sc.freeze_at is None else np.full(n_frames, sc.freeze_at)
+        ctrl.gains.check_covers(tq, what=f"scenario times of {sc.source}")
+        if ctrl.imu_station is not None and abs(ctrl.imu_station - veh.imu_station) > 1e-9:
+            raise InputError(ctrl.source, "imu_station", ctrl.imu_station,
+                             f"differs from the vehicle's IMU station {veh.imu_station:g} m "
+                             f"({veh.source})")
+        comp = FlightComputer(ctrl, tq, dt)
+        if ctrl.actuator is not None:
+            servo = (ctrl.actuator.omega, ctrl.actuator.damping_ratio)
+        delay = ctrl.delay
+    w_max = sched.omega_max()
+    if servo is not None:
+        w_max = max(w_max, servo[0])
+    n_min = max(1, math.ceil(dt * w_max / OMEGA_H - 1e-9))
+    if sc.max_step is not None:
+        n_min = max(n_min, math.ceil(dt / sc.max_step - 1e-9))
+    frac = delay / dt - math.floor(delay / dt + 1e-12)
+    n_sub = n_min
+    for n in range(n_min, n_min + 200):
+        if abs(frac * n - round(frac * n)) < 1e-6:
+            n_sub = n
+            break
+    delay_sub = int(round(delay / (dt / n_sub)))
+    names = [cv.THETA, cv.THETA_DOT, cv.Z, cv.Z_DOT]
+    for s in sched.slosh_names:
+        names += [f"slosh_{s}", f"slosh_{s}_dot"]
+    for b in sched.bending_names:
+        names += [f"bend_{b}", f"bend_{b}_dot"]
+    names += [cv.X_AXIAL, cv.X_AXIAL_DOT]
+    n_plant = len(names)
+    assert n_plant == state_size(sched.n_slosh, sched.n_bend)
+    if servo is not None:
+        names += ["actuator_delta"] + (["actuator_rate"] if servo[1] is not None else [])
+    props = sched.properties
+    traj = veh.trajectory
+    alt = PchipInterpolator(props.t, props.altitude) if props.t.size > 1 else \
+        (lambda tt: np.full(np.shape(tt), float(props.altitude[0])))
+
+    def time_at(h: float) -> float:
+        above = traj.altitude >= h
+        if not np.any(above):
+            raise InputError(sc.source, "wind.gusts.onset_altitude", h, "above the "
+                             f"trajectory's highest altitude {float(traj.altitude.max()):g} m")
+        i = int(np.argmax(above))
+        if i == 0:
+            return float(traj.t[0])
+        return float(np.interp(h, traj.altitude[i - 1:i + 1], traj.t[i - 1:i + 1]))
+
+    wfun = wind if wind is not None else scenario_wind(
+        sc.wind, altitude_at=lambda tt: float(np.interp(tt, traj.t, traj.altitude)),
+        time_at=time_at)
+    max_defl = sc.max_deflection if sc.max_deflection is not None else veh.engine.max_deflection
+    sim = Simulation(scenario=sc, vehicle=veh, schedule=sched, computer=comp, wind=wfun, dt=dt,
+                     n_frames=n_frames, substeps=n_sub, delay_substeps=delay_sub, servo=servo,
+                     max_deflection=float(max_defl), max_rate=float(sc.max_rate),
+                     state_names=tuple(names), n_plant=n_plant, _alt=alt)
+    for k in sc.initial:
+        if k not in names:
+            raise InputError(sc.source, f"initial.{k}", sc.initial[k],
+                             f"not a state of this vehicle and controller (states: "
+                             f"{', '.join(names)})")
+    return sim
+
+
+def _initial(sim: Simulation, S: int, initial: Mapping[str, Any] | None) -> np.ndarray:
+    y = np.zeros((S, len(sim.state_names)))
+    merged = dict(sim.scenario.initial)
+    for k, v in (initial or {}).items():
+        if k not in sim.state_names:
+            raise InputError("simulate", f"initial.{k}", v, "not a state (states: "
+                             f"{', '.join(sim.state_names)})")
+        merged[k] = v
+    for k, v in merged.items():
+        arr = np.asarray(v, float)
+        if arr.ndim > 1 or (arr.ndim == 1 and arr.size != S) or not np.all(np.isfinite(arr)):
+            raise InputError("simulate", f"initial.{k}", v, f"must be a finite number or an "
+                             f"array of {S} (one per sample)")
+        y[:, sim.state_names.index(k)] = arr
+    return y
+
+
+def simulate(vehicle: Vehicle | str | os.PathLike[str],
+             scenario: Scenario | Mapping[str, Any] | str | os.PathLike[str], *,
+             samples: int | None = None, initial: Mapping[str, Any] | None = None,
+             wind_scale: np.ndarray | None = None, wind: WindFunction | None = None,
+             chunk_size: int = 256, record_every: int = 1,
+             record: tuple[str, ...] | None = None,
+             progress: Callable[[float], None] | None = None) -> SimulationResult:
+    r"""Simulate a vehicle through a scenario (one run, or a batch of samples).
+
+    Parameters
+    ----------
+    vehicle : Vehicle or path
+        The vehicle and its trajectory (a path or bundled name is loaded).
+    scenario : Scenario, mapping or path
+        The scenario (file path, bundled name, or a mapping with the file's keys).
+    samples : int, optional
+        Number of samples integrated together (signals get a leading sample axis); None:
+        one run, signals of shape ``(n_t,)``.
+    initial : mapping, optional
+        Initial states by name overriding the scenario's: numbers or arrays of ``samples``.
+    wind_scale : array_like, shape (samples,), optional
+        Per-sample factor on the wind.
+    wind : callable, optional
+        ``wind(t, altitude) -> W`` (m/s) replacing the scenario's wind.
+    chunk_size : int
+        Samples integrated together (bounds the memory of the states to
+        ``chunk_size x n_states``).
+    record_every : int
+        Record every this many frames (and the final time).
+    record : tuple of str, optional
+        Signals to keep (default: every state and :data:`SIGNALS`).
+    progress : callable, optional
+        Called with the completed fraction (0..1) about every 1 % of the run.
+
+    Returns
+    -------
+    SimulationResult
+        Time histories, peaks and the time spent at the TVC limits.
+
+    Raises
+    ------
+    InputError
+        Bad scenario, vehicle, initial state or options (the message names the field).
+
+    Notes
+    -----
+    Equations: :func:`gnc_slosh._core.planar.planar_derivative` with parameters
+    interpolated by PCHIP from the frozen-time properties
+    (:func:`gnc_slosh.simulation.schedule.plant_schedule`), the controller of
+    :class:`~gnc_slosh.simulation.computer.FlightComputer`, the servo of
+    :func:`gnc_slosh._core.planar.servo_derivative`; fixed-step RK4 (module docstring).
+    The attitude error is ``theta``: the model's states are perturbations about the nominal
+    trajectory (attitude reference zero).  Derivation: ``docs/theory/simulation.md``.
+
+    Examples
+    --------
+    >>> from gnc_slosh.simulation import simulate
+    >>> r = simulate("vehicles/demonstrator.toml",
+    ...              {"time": {"start": 30.0, "end": 30.5}, "initial": {"theta": 0.01}})
+    >>> r["theta"].shape, round(float(r.t[-1]), 6)
+    ((51,), 30.5)
+    """
+    sim = prepare(vehicle, scenario, wind=wind)
+    S = 1 if samples is None else int(samples)
+    if samples is not None and (isinstance(samples, bool) or S < 1 or S != samples):
+        raise InputError("simulate", "samples", samples, "must be a positive integer")
+    if not isinstance(chunk_size, int) or chunk_size < 1:
+        raise InputError("simulate", "chunk_size", chunk_size, "must be a positive integer")
+    if not isinstance(record_every, int) or record_every < 1:
+        raise InputError("simulate", "record_every", record_every, "must be a positive integer")
+    y0 = _initial(sim, S, initial)
+    ws = np.ones(S) if wind_scale is None else np.asarray(wind_scale, float)
+    if ws.shape != (S,) or not np.all(np.isfinite(ws)):
+        raise InputError("simulate", "wind_scale", wind_scale, f"must be {S} finite numbers")
+    keep = tuple(sim.state_names) + SIGNALS if record is None else tuple(record)
+    for k in keep:
+        if k not in sim.state_names and k not in SIGNALS:
+            raise InputError("simulate", "record", k, "not a signal (signals: "
+                             f"{', '.join(sim.state_names + SIGNALS)})")
+    parts = []
+    for c0 in range(0, S, chunk_size):
+        c1 = min(S, c0 + chunk_size)
+        sub = None if progress is None else \
+            (lambda f, a=c0, b=c1: progress((a + f * (b - a)) / S))
+        parts.append(_run_chunk(sim, y0[c0:c1], ws[c0:c1], np.arange(c0, c1), keep,
+                                record_every, sub))
+    t = parts[0][0]
+    sig = {k: np.concatenate([p[1][k] for p in parts], axis=0) for k in keep}
+    peaks = {k: np.concatenate([p[2][k] for p in parts]) for k in parts[0][2]}
+    sat = {k: np.concatenate([p[3][k] for p in parts]) for k in parts[0][3]}
+    active = parts[0][4]
+    if samples is None:
+        sig = {k: v[0] for k, v in sig.items()}
+        peaks = {k: float(v[0]) for k, v in peaks.items()}
+        sat = {k: float(v[0]) for k, v in sat.items()}
+    return SimulationResult(
+        t=t, signals=sig, peaks=peaks, time_saturated=sat, state_names=sim.state_names,
+        slosh_names=sim.schedule.slosh_names, bending_names=sim.schedule.bending_names,
+        slosh_active=active, max_deflection=sim.max_deflection, max_rate=sim.max_rate,
+        step=sim.h, rate_hz=sim.scenario.rate_hz, substeps=sim.substeps,
+        scenario=sim.scenario, vehicle_source=sim.vehicle.source, batch=samples is not None)
+
+
+def _run_chunk(sim: Simulation, y0, ws, index, keep, record_every, progress):
+    S = y0.shape[0]
+    sc = sim.scenario
+    npl = sim.n_plant
+    ns, nb = sim.schedule.n_slosh, sim.schedule.n_bend
+    x = np.ascontiguousarray(y0[:, :npl])
+    a = np.ascontiguousarray(y0[:, npl:])
+    na = a.shape[1]
+    F, n, h, dt = sim.n_frames, sim.substeps, sim.h, sim.dt
+    omega, zeta = (sim.servo[0], -1.0 if sim.servo[1] is None else sim.servo[1]) \
+        if sim.servo is not None else (0.0, -1.0)
+    comp = sim.computer
+    cstate = comp.initial_state(S) if comp is not None else []
+    sens = sc.sensors
+    noise = None
+    if comp is not None and (sens.theta_imu_noise > 0 or sens.theta_dot_imu_noise > 0):
+        noise = np.stack([np.random.default_rng([sens.seed, int(i)]).standard_normal((F, 2))
+                          for i in index], axis=1)           # (F, S, 2)
+        noise *= np.array([sens.theta_imu_noise, sens.theta_dot_imu_noise])
+    d_sub = sim.delay_substeps
+    cmds = np.zeros((F + 2 + d_sub // n, S))    # command of frame k, applied after the delay
+    stage = np.arange(2 * n + 1) * (h / 2)
+    rec_k = list(range(0, F, record_every)) + ([F] if F % record_every else [])
+    if rec_k[-1] != F:
+        rec_k.append(F)
+    rec_set = {k: i for i, k in enumerate(rec_k)}
+    n_rec = len(rec_k)
+    out = {k: np.empty((S, n_rec)) for k in keep}
+    t_rec = sc.start + dt * np.asarray(rec_k, float)
+    active = np.zeros((n_rec, ns), bool)
+    pk = {k: np.zeros(S) for k in ("alpha", "q_alpha", "theta", "slosh")}
+    pkt = {k: np.full(S, sc.start) for k in pk}
+    pk_d, pk_dt = np.zeros(S), np.full(S, sc.start)
+    pk_r, pk_rt = np.zeros(S), np.full(S, sc.start)
+    sat_p, sat_r = np.zeros(S), np.zeros(S)
+    last_cmd = np.zeros(S)
+    tick = max(1, F // 100)
+    sched = sim.schedule
+    block = 200
+    zeros = np.zeros(S)
+
+    def peak(name, val, t):
+        v = np.abs(val)
+        up = v > pk[name]
+        pk[name] = np.where(up, v, pk[name])
+        pkt[name] = np.where(up, t, pkt[name])
+
+    def servo_now(cmd_now):
+        if na == 0:
+            d = np.clip(cmd_now, -sim.max_deflection, sim.max_deflection) \
+                if comp is not None else zeros
+            return d, zeros
+        _, rate = servo_derivative(a, cmd_now, omega=omega,
+                                   zeta=None if zeta < 0 else zeta,
+                                   max_deflection=sim.max_deflection, max_rate=sim.max_rate)
+        return a[:, 0], rate
+
+    for k in range(F + 1):
+        t_k = sc.start + k * dt
+        if k % block == 0:                    # parameters and wind of the next frames
+            kk = np.arange(k, min(F + 1, k + block))
+            tt = (sc.start + dt * kk)[:, None] + stage[None, :]
+            raw = sched.table(sim.param_time(tt.ravel()))
+            P = pack(sched.arrays(raw)).reshape(kk.size, 2 * n + 1, -1)
+            raw0 = raw.reshape(kk.size, 2 * n + 1, -1)[:, 0]
+            W = sim.wind_at(tt.ravel()).reshape(kk.size, 2 * n + 1)
+        kb = k % block
+        row = raw0[kb]
+        p0 = sched.arrays(row)
+        vw0 = W[kb, 0] * ws
+        # flight computer at t_k
+        if comp is not None and k < F:
+            o = planar_outputs(x, p0, vw0)
+            y = np.stack([o["theta_imu"] + sens.theta_imu_bias,
+                          o["theta_dot_imu"] + sens.theta_dot_imu_bias, x[:, 2], x[:, 3]],
+                         axis=1)
+            if noise is not None:
+                y[:, :2] += noise[k]
+            last_cmd = comp.step(k, y, cstate)
+            cmds[k] = last_cmd
+        j0 = k * n
+        ci = (j0 - d_sub) // n
+        cmd_now = cmds[ci] if ci >= 0 else zeros
+        # outputs and peaks at t_k
+        o = planar_outputs(x, p0, vw0)
+        m_k = np.asarray(sched.column(row, "slosh_mass"))
+        dyn = float(sched.column(row, "q_bar")) * o["q_ratio"]
+        qa = dyn * o["alpha"]
+        peak("alpha", o["alpha"], t_k)
+        peak("q_alpha", qa, t_k)
+        peak("theta", x[:, 0], t_k)
+        if ns:
+            peak("slosh", np.where(m_k > 0, np.abs(x[:, 4:4 + 2 * ns:2]), 0.0).max(axis=1), t_k)
+        i = rec_set.get(k)
+        if i is not None:
+            delta, rate = servo_now(cmd_now)
+            vals = {"alpha": o["alpha"], "theta_imu": o["theta_imu"],
+                    "theta_dot_imu": o["theta_dot_imu"], "delta_tvc": delta,
+                    "delta_tvc_rate": rate, "delta_tvc_cmd": cmd_now,
+                    "delta_tvc_cmd_undelayed": last_cmd, "v_wind": vw0,
+                    "dynamic_pressure": dyn, "q_alpha": qa,
+                    "mach": float(sched.column(row, "mach")) * np.sqrt(o["q_ratio"]),
+                    "altitude": np.full(S, float(sched.column(row, "altitude")))}
+            for kname in keep:
+                if kname in vals:
+                    out[kname][:, i] = vals[kname]
+                else:
+                    j = sim.state_names.index(kname)
+                    out[kname][:, i] = x[:, j] if j < npl else a[:, j - npl]
+            active[i] = m_k > 0
+        if k == F:
+            break
+        idx = (j0 + np.arange(n) - d_sub) // n
+        cmd_steps = np.where((idx >= 0)[:, None], cmds[np.maximum(idx, 0)], 0.0)
+        rk4_frame(x, a, P[kb], np.ascontiguousarray(W[kb][:, None] * ws[None, :]),
+                  np.ascontiguousarray(cmd_steps), h, ns, nb, na, omega, zeta,
+                  sim.max_deflection, sim.max_rate, pk_d, pk_dt, pk_r, pk_rt, sat_p, sat_r,
+                  t_k)
+        if progress is not None and k % tick == 0:
+            progress(k / F)
+        if not np.all(np.isfinite(x)):
+            bad = int(np.argmax(~np.all(np.isfinite(x), axis=1)))
+            raise InputError(sc.source, "time", t_k, f"the state of sample {int(index[bad])} "
+                             "is no longer finite (the run diverged far beyond any physical "
+                             "motion); shorten the run or check the controller")
+    if progress is not None:
+        progress(1.0)
+    peaks = dict(pk)
+    peaks.update(delta_tvc=pk_d, delta_tvc_rate=pk_r)
+    peaks.update({f"{k}_time": v for k, v in pkt.items()})
+    peaks.update(delta_tvc_time=pk_dt, delta_tvc_rate_time=pk_rt)
+    return t_rec, out, peaks, {"position": sat_p, "rate": sat_r}, active

@@ -1,0 +1,182 @@
+r"""Plant parameters along the trajectory, interpolated smoothly in time.
+
+The frozen-time properties (:func:`gnc_slosh.properties.frozen_time_properties`) at the
+trajectory's times are interpolated with monotone cubic (PCHIP) splines: continuous with a
+continuous first derivative, no overshoot (a draining slosh mass never goes negative, a mode
+that freezes reaches zero mass smoothly and stays there), and equal to the frozen-time values
+at every trajectory time.  The state layout is fixed: a frozen or empty mode keeps its states,
+with zero mass (:mod:`gnc_slosh._core.planar`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+
+from .._core.planar import PlanarArrays
+from ..description.vehicle import Vehicle
+from ..errors import InputError
+from ..properties import frozen_time_properties
+from ..properties.frozen_time import FrozenTimeProperties
+
+__all__ = ["PlantSchedule", "plant_schedule"]
+
+_SCALARS = ("mass", "inertia", "accel", "velocity", "thrust", "x_cg", "x_tvc",
+            "normal_force_slope", "x_cp", "fin_force_slope", "x_fin", "q_bar", "mach",
+            "altitude")
+_SLOSH = ("slosh_mass", "slosh_length", "slosh_x_hinge", "slosh_damping_ratio", "slosh_omega")
+_BEND = ("bending_omega", "bending_damping_ratio", "bending_generalized_mass",
+         "bending_phi_tvc", "bending_sigma_tvc", "bending_sigma_imu")
+
+
+@dataclass(frozen=True)
+class PlantSchedule:
+    """Smoothly interpolated plant parameters of one vehicle.
+
+    Attributes
+    ----------
+    properties : FrozenTimeProperties
+        The frozen-time nodes.
+    freeze_at : float or None
+        When set, every parameter is held at this time.
+    slosh_names, bending_names : tuple of str
+        Mode names (fixed state layout).
+    """
+
+    properties: FrozenTimeProperties
+    freeze_at: float | None
+    slosh_names: tuple[str, ...]
+    bending_names: tuple[str, ...]
+    _interp: PchipInterpolator | None
+    _nodes: np.ndarray
+    _cols: dict
+
+    @property
+    def n_slosh(self) -> int:
+        return len(self.slosh_names)
+
+    @property
+    def n_bend(self) -> int:
+        return len(self.bending_names)
+
+    def table(self, t: np.ndarray) -> np.ndarray:
+        """Every parameter at times ``t``: shape ``(len(t), P)`` (columns in :attr:`_cols`)."""
+        t = np.atleast_1d(np.asarray(t, float))
+        if self._interp is None:
+            return np.broadcast_to(self._nodes[0], (t.size, self._nodes.shape[1]))
+        return self._interp(t)
+
+    def column(self, row: np.ndarray, name: str) -> np.ndarray:
+        """Column ``name`` of rows of :meth:`table` (``(..., k)`` for per-mode fields)."""
+        sl = self._cols[name]
+        return row[..., sl]
+
+    def arrays(self, row: np.ndarray) -> PlanarArrays:
+        """The :class:`~gnc_slosh._core.planar.PlanarArrays` of one row of :meth:`table`.
+
+        Notes
+        -----
+        Lever arms from the CG of :math:`m_B`; the axial drag
+        :math:`T - (m_B + \\sum m_k)\\Gamma` is formed from the interpolated values, so that
+        straight flight at :math:`\\Gamma` stays an exact equilibrium at every instant.
+        """
+        c = lambda n: self.column(row, n)  # noqa: E731
+        xcg = c("x_cg")
+        m_k = np.maximum(c("slosh_mass"), 0.0)
+        m_b = c("mass")
+        return PlanarArrays(
+            m_b=m_b, J=c("inertia"), gamma=c("accel"), V=c("velocity"), T=c("thrust"),
+            drag=c("thrust") - (m_b + m_k.sum(axis=-1)) * c("accel"),
+            l_tvc=c("x_tvc") - xcg, n_alpha=c("normal_force_slope"), l_cp=c("x_cp") - xcg,
+            n_delta=c("fin_force_slope"), l_fin=c("x_fin") - xcg, m_k=m_k,
+            L_k=c("slosh_length"), l_h=c("slosh_x_hinge") - np.asarray(xcg)[..., None],
+            zeta_k=c("slosh_damping_ratio"), w_b=c("bending_omega"),
+            zeta_b=c("bending_damping_ratio"), mg_b=c("bending_generalized_mass"),
+            phi_tvc=c("bending_phi_tvc"), sig_tvc=c("bending_sigma_tvc"),
+            sig_imu=c("bending_sigma_imu"))
+
+    def climb_sine(self, t: np.ndarray) -> np.ndarray:
+        """:math:`\\sin\\gamma = \\dot h / V` at times ``t`` (1 where V is below 1 m/s or frozen
+        at V below 1 m/s; 0 in a frozen run, whose altitude does not change: then the nominal
+        value at ``freeze_at``)."""
+        t = np.atleast_1d(np.asarray(t, float))
+        p = self.properties
+        tt = t if self.freeze_at is None else np.full(t.shape, self.freeze_at)
+        alt = PchipInterpolator(p.t, p.altitude) if p.t.size > 1 else None
+        if alt is None:
+            return np.ones(t.shape)
+        hd = alt.derivative()(tt)
+        V = np.interp(tt, p.t, p.velocity)
+        return np.where(V > 1.0, np.clip(hd / np.where(V > 1.0, V, 1.0), -1.0, 1.0), 1.0)
+
+    def omega_max(self) -> float:
+        """Fastest plant mode along the schedule, rad/s: bending and active slosh frequencies
+        (:math:`\\sqrt{\\Gamma/L}`)."""
+        p = self.properties
+        w = [0.0]
+        if p.bending_omega.size:
+            w.append(float(p.bending_omega.max()))
+        if p.slosh_omega.size:
+            act = p.slosh_active
+            w.append(float(np.where(act, p.slosh_omega, 0.0).max()))
+        return max(w)
+
+
+def plant_schedule(vehicle: Vehicle, *, freeze_at: float | None = None,
+                   span: tuple[float, float] | None = None) -> PlantSchedule:
+    """The smoothly interpolated plant of ``vehicle`` along its trajectory.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle and its trajectory.
+    freeze_at : float, optional
+        Hold every parameter at this trajectory time, s.
+    span : (float, float), optional
+        Simulated times, s; must lie inside the trajectory.
+
+    Returns
+    -------
+    PlantSchedule
+        The interpolant over the trajectory's times (or the frozen point).
+
+    Raises
+    ------
+    InputError
+        ``span`` or ``freeze_at`` outside the trajectory.
+
+    Notes
+    -----
+    Nodes: the trajectory's own times (where the frozen-time analyses are evaluated), each
+    parameter interpolated by PCHIP (Fritsch & Carlson 1980, SIAM J. Numer. Anal. 17(2)).
+    """
+    traj = vehicle.trajectory
+    t0, t1 = float(traj.t[0]), float(traj.t[-1])
+    if span is not None:
+        for key, v in (("time.start", span[0]), ("time.end", span[1])):
+            if v < t0 - 1e-9 or v > t1 + 1e-9:
+                raise InputError(vehicle.source, key, v, f"outside the trajectory "
+                                 f"[{t0:g}, {t1:g}] s ({traj.source})")
+    if freeze_at is not None:
+        if freeze_at < t0 - 1e-9 or freeze_at > t1 + 1e-9:
+            raise InputError(vehicle.source, "time.freeze_at", freeze_at, f"outside the "
+                             f"trajectory [{t0:g}, {t1:g}] s ({traj.source})")
+        props = frozen_time_properties(vehicle, [freeze_at])
+    else:
+        props = frozen_time_properties(vehicle)
+    cols, blocks, at = {}, [], 0
+    for name in _SCALARS + _SLOSH + _BEND:
+        v = np.asarray(getattr(props, name), float)
+        v2 = v[:, None] if v.ndim == 1 else v
+        k = v2.shape[1]
+        cols[name] = slice(at, at + k) if v.ndim == 2 else at
+        at += k
+        blocks.append(v2)
+    nodes = np.concatenate(blocks, axis=1)
+    interp = PchipInterpolator(props.t, nodes, axis=0, extrapolate=True) \
+        if props.t.size > 1 else None
+    return PlantSchedule(properties=props, freeze_at=freeze_at,
+                         slosh_names=props.slosh_names, bending_names=props.bending_names,
+                         _interp=interp, _nodes=nodes, _cols=cols)

@@ -1,0 +1,86 @@
+"""Requirement verdicts of a simulation: each peak against its limit."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .engine import SimulationResult
+
+__all__ = ["Verdict", "requirement_verdicts"]
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """One time-response requirement of one run.
+
+    Attributes
+    ----------
+    name : str
+        ``q_alpha``, ``delta_tvc``, ``delta_tvc_rate``, ``slosh``, ``attitude_error``,
+        ``alpha``.
+    peak : float
+        Largest absolute value (SI; for ``q_alpha`` with an envelope: the largest ratio
+        |q alpha| / limit times the limit at that time).
+    time : float
+        When it occurred, s.
+    limit : float
+        The limit at that time (SI).
+    ok : bool
+        ``peak <= limit``.
+    unit : str
+    """
+
+    name: str
+    peak: float
+    time: float
+    limit: float
+    ok: bool
+    unit: str
+
+
+def requirement_verdicts(result: SimulationResult) -> list[Verdict]:
+    """The verdict of every requirement the scenario sets (one run).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A single run (not a batch).
+
+    Returns
+    -------
+    list of Verdict
+        In the order q-alpha, TVC position, TVC rate, slosh angle, attitude error, alpha;
+        only the requirements given in the scenario.
+
+    Notes
+    -----
+    Peaks of ``delta_tvc`` and its rate are taken over every integration step, the others
+    over every frame (:attr:`SimulationResult.peaks`); the q-alpha envelope is compared with
+    the recorded history (every recorded frame).
+    """
+    if result.batch:
+        raise ValueError("requirement_verdicts takes one run, not a batch")
+    req = result.scenario.requirements
+    out = []
+    lim = req.q_alpha_limit(t=result.t, mach=result["mach"]) if "mach" in result.signals \
+        else None
+    if lim is not None and "q_alpha" in result.signals:
+        qa = np.abs(result["q_alpha"])
+        ratio = qa / lim
+        i = int(np.argmax(ratio))
+        out.append(Verdict("q_alpha", float(qa[i]), float(result.t[i]), float(lim[i]),
+                           bool(ratio[i] <= 1.0), "Pa rad"))
+    for name, key, unit, limit in (
+            ("delta_tvc", "delta_tvc", "rad", req.max_delta_tvc),
+            ("delta_tvc_rate", "delta_tvc_rate", "rad/s", req.max_delta_tvc_rate),
+            ("slosh", "slosh", "rad", req.max_slosh_angle),
+            ("attitude_error", "theta", "rad", req.max_attitude_error),
+            ("alpha", "alpha", "rad", req.max_alpha)):
+        if limit is None:
+            continue
+        pk = float(result.peaks[key])
+        out.append(Verdict(name, pk, float(result.peaks[f"{key}_time"]), float(limit),
+                           pk <= limit, unit))
+    return out
