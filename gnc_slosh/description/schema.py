@@ -496,9 +496,9 @@ _SECTIONS = [
         _k("q_alpha", _L, "Pa rad", REQUIRED, "> 0; 1 or len(abscissa) entries", "Limit."),
     )),
     Section("scenario.integration", "[integration]", "The fixed-step RK4 integrator: the "
-            "step is the frame divided into the fewest substeps that keep omega_max h <= "
-            "0.2 (omega_max: the fastest bending, slosh or servo mode) and place the delay on "
-            "a substep.", (
+            "step is the frame divided into the fewest substeps that keep omega h <= 0.1 "
+            "for the fastest bending or slosh mode and <= 0.25 for the servo, and place the "
+            "delay on a substep.", (
         _k("max_step", _N, "s", "automatic", "> 0", "Cap on the step."),
     )),
 ]

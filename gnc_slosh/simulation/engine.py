@@ -3,8 +3,8 @@ flight computer, the TVC servo with limits, winds; batched over samples.
 
 Integration: explicit fourth-order Runge-Kutta with a fixed step :math:`h = T_c/n`, the frame
 period :math:`T_c` divided into the fewest substeps :math:`n` that keep
-:math:`\omega_{max}h \le 0.2` (:data:`OMEGA_H`; :math:`\omega_{max}` the fastest bending,
-active slosh or servo frequency along the run) and, when possible, put the controller's pure
+:math:`\omega h \le 0.1` for the fastest bending or active slosh mode along the run
+(:data:`OMEGA_H`) and :math:`\omega h \le 0.25` for the servo (:data:`OMEGA_H_SERVO`) and, when possible, put the controller's pure
 delay on a substep boundary (else it is rounded to the nearest substep).  The command of frame
 :math:`k` is held on :math:`[t_k + \tau, t_{k+1} + \tau)`; parameters and wind are evaluated
 at every Runge-Kutta stage time; the right-hand side is
@@ -36,8 +36,12 @@ from .wind import WindFunction, scenario_wind
 
 __all__ = ["SimulationResult", "Simulation", "simulate", "prepare", "OMEGA_H", "SIGNALS"]
 
-#: Largest omega_max * h of the fixed RK4 step (amplitude error per step ~ (omega h)^6 / 144).
-OMEGA_H = 0.2
+#: Largest omega * h of the fixed RK4 step for the lightly damped plant modes (bending,
+#: slosh): RK4's phase error per step is (omega h)^5 / 120, 8e-8 at 0.1, about 0.01 rad over
+#: 150 s of a 30 rad/s mode.
+OMEGA_H = 0.1
+#: Largest omega * h for the (well damped) TVC servo.
+OMEGA_H_SERVO = 0.25
 #: Signals recorded besides the states (see :class:`SimulationResult`).
 SIGNALS = ("alpha", "theta_imu", "theta_dot_imu", "delta_tvc", "delta_tvc_rate",
            "delta_tvc_cmd", "delta_tvc_cmd_undelayed", "v_wind", "dynamic_pressure",
@@ -262,10 +266,10 @@ def prepare(vehicle: Vehicle | str | os.PathLike[str],
         if ctrl.actuator is not None:
             servo = (ctrl.actuator.omega, ctrl.actuator.damping_ratio)
         delay = ctrl.delay
-    w_max = sched.omega_max()
+    w_h = sched.omega_max() / OMEGA_H
     if servo is not None:
-        w_max = max(w_max, servo[0])
-    n_min = max(1, math.ceil(dt * w_max / OMEGA_H - 1e-9))
+        w_h = max(w_h, servo[0] / OMEGA_H_SERVO)
+    n_min = max(1, math.ceil(dt * w_h - 1e-9))
     if sc.max_step is not None:
         n_min = max(n_min, math.ceil(dt / sc.max_step - 1e-9))
     frac = delay / dt - math.floor(delay / dt + 1e-12)

@@ -1,0 +1,185 @@
+"""Validation of ``gnc_slosh.simulation.simulate`` against independent references (issue 26).
+
+Each test names its reference and tolerance.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import control
+import numpy as np
+import pytest
+
+from gnc_slosh import load_vehicle, pitch_plane_model
+from gnc_slosh.analysis.loop import actuator_model, controller_margins, controller_model
+from gnc_slosh.description.controller import GainSchedule, load_controller
+from gnc_slosh.description.scenario import scenario_from_dict
+from gnc_slosh.errors import InputError
+from gnc_slosh.properties import flight_point
+from gnc_slosh.simulation import prepare, simulate
+from gnc_slosh.simulation.oracle import reference_run
+
+
+@pytest.fixture(scope="module")
+def expendable():
+    return load_vehicle("vehicles/expendable.toml")
+
+
+@pytest.fixture(scope="module")
+def demonstrator():
+    return load_vehicle("vehicles/demonstrator.toml")
+
+
+def _with(scenario: dict, ctrl):
+    return dataclasses.replace(scenario_from_dict(scenario, "<test>"), controller=ctrl)
+
+
+def test_small_open_loop_response_equals_linear_model(expendable):
+    """Frozen at 60 s, open loop, initial theta = slosh_LOX_1 = bend_1 = 1e-4: every state
+    equals python-control's initial response of pitch_plane_model (the linearisation) over
+    2 s to relative 1e-6 of its peak (nonlinear terms are O(1e-4) relative to the response,
+    O(1e-8) to its peak; the step is capped at 1 ms so that RK4's phase error on the 30 rad/s
+    bending mode, (omega h)^5/120 per step, stays below 1e-7)."""
+    t0, eps = 60.0, 1e-4
+    ini = {"theta": eps, "slosh_LOX_1": eps, "bend_1": eps}
+    r = simulate(expendable, {"time": {"start": 0.0, "end": 2.0, "freeze_at": t0},
+                              "initial": ini, "integration": {"max_step": 1e-3}})
+    G = pitch_plane_model(flight_point(expendable, t0))
+    x0 = np.zeros(G.nstates)
+    for k, v in ini.items():
+        x0[G.state_labels.index(k)] = v
+    resp = control.initial_response(G, T=r.t, X0=x0)
+    for k, name in enumerate(G.state_labels):
+        lin = resp.states[k]
+        assert np.max(np.abs(r[name] - lin)) <= 1e-6 * np.max(np.abs(lin)), name
+
+
+def test_small_closed_loop_response_equals_linear_loop(expendable):
+    """Frozen at 60 s, the tuned controller (delay set to 0) as a flight computer at 1 kHz
+    and 4 kHz: theta equals the continuous closed loop of python-control (pitch_plane_model,
+    controller_model, actuator_model connected by name) to relative 5e-4 of its peak at
+    1 kHz, and the error falls as the frame period (first order: ratio > 3 for 4x the
+    rate), as a zero-order-hold sampled loop must."""
+    t0 = 60.0
+    ctrl = dataclasses.replace(load_controller("vehicles/expendable_tuned_controller.toml"),
+                               delay=0.0)
+    G = pitch_plane_model(flight_point(expendable, t0))
+    K, A = controller_model(ctrl, t0), actuator_model(ctrl)
+    conns = [[f"controller.{s}", f"pitch_plane.{s}"]
+             for s in ("theta_imu", "theta_dot_imu", "z", "z_dot")]
+    conns += [["actuator.delta_tvc_cmd", "controller.delta_tvc_cmd"],
+              ["pitch_plane.delta_tvc", "actuator.delta_tvc"]]
+    cl = control.interconnect([G, K, A], connections=conns, inplist=["pitch_plane.v_wind"],
+                              outlist=["pitch_plane.theta"], check_unused=False)
+    errs = []
+    for rate in (1000.0, 4000.0):
+        r = simulate(expendable, _with({"time": {"start": 0.0, "end": 3.0, "freeze_at": t0},
+                                        "initial": {"theta": 1e-4},
+                                        "flight_computer": {"rate_hz": rate}}, ctrl))
+        x0 = np.zeros(cl.nstates)
+        x0[cl.state_labels.index("pitch_plane_theta")] = 1e-4
+        lin = control.initial_response(cl, T=r.t, X0=x0).outputs
+        errs.append(np.max(np.abs(r["theta"] - lin)) / np.max(np.abs(lin)))
+    assert errs[0] < 5e-4
+    assert errs[0] / errs[1] > 3.0
+
+
+def test_time_varying_run_equals_solve_ivp(expendable):
+    """Whole-vehicle run through the time-varying schedule (59-60.2 s: mass, slosh, bending
+    and aero changing), tuned controller at 100 Hz with its 20 ms delay, a 1-cos gust and a
+    large slosh initial angle, servo rate limit out of reach (10 rad/s: the limit makes the
+    right-hand side non-smooth, where RK4 drops to first order): the fixed-step RK4
+    converges to scipy solve_ivp (DOP853, rtol 1e-10) on the same right-hand side with the
+    same held commands.  Worst state error relative to its peak: below 3e-4 with the
+    automatic step (2.5 ms here; the servo's internal rate state after each command step),
+    below 1e-6 with 0.5 ms, and falling as h^4 (ratio > 12 from 1 ms to 0.5 ms)."""
+    sc = {"time": {"start": 59.0, "end": 60.2}, "controller": "expendable_tuned_controller",
+          "initial": {"slosh_LOX_1": 0.3, "theta": 0.002}, "actuator": {"max_rate": 10.0},
+          "wind": {"gusts": [{"amplitude": 9.0, "duration": 0.6, "onset_time": 59.2}]}}
+    sim = prepare(expendable, sc)
+    y0 = np.zeros(len(sim.state_names))
+    y0[sim.state_names.index("slosh_LOX_1")] = 0.3
+    y0[sim.state_names.index("theta")] = 0.002
+    t, y = reference_run(sim, y0)
+    peak = np.max(np.abs(y), axis=0)
+    errs = []
+    for max_step in (None, 1e-3, 5e-4):
+        run = dict(sc, integration={"max_step": max_step}) if max_step else sc
+        r = simulate(expendable, run)
+        np.testing.assert_allclose(r.t, t, atol=1e-12)
+        assert r.peaks["delta_tvc_rate"] < 10.0
+        errs.append(max(np.max(np.abs(r[name] - y[:, j])) / peak[j]
+                        for j, name in enumerate(sim.state_names) if peak[j] > 0))
+    assert errs[0] < 3e-4
+    assert errs[2] < 1e-6
+    assert errs[1] / errs[2] > 12.0
+    assert np.max(np.abs(r["v_wind"])) > 1.0                  # the gust was flown
+
+
+def _drift_controller(sign: float):
+    ctrl = load_controller("vehicles/demonstrator_hinf_controller.toml")
+    g = ctrl.gains
+    gains = GainSchedule(time=g.time, attitude=g.attitude, rate=g.rate,
+                         drift=np.full(g.time.size, sign * 1e-3),
+                         drift_rate=np.full(g.time.size, sign * 5e-3), source="test")
+    return dataclasses.replace(ctrl, gains=gains, delay=0.0)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_margins_verdict_matches_simulated_stability(demonstrator, sign):
+    """A frozen point that gnc-slosh margins calls closed-loop unstable (drift gains of the
+    wrong sign added to the H-infinity design, loop delay 0) diverges in simulation at
+    100 Hz (|theta| grows by more than 100x in 60 s), and with the opposite sign (stable)
+    the response decays (below 0.2 of its initial value).  (With the design's 20 ms delay
+    the stable case's slosh modes, damped at zeta = 0.003, are destabilised by the extra
+    half-frame lag of the zero-order hold: a real effect of the discrete implementation,
+    not used here.)"""
+    t0 = 40.0
+    ctrl = _drift_controller(sign)
+    stable = bool(controller_margins(demonstrator, ctrl, [t0]).closed_loop_stable[0])
+    assert stable == (sign < 0)
+    r = simulate(demonstrator, _with({"time": {"start": 0.0, "end": 60.0, "freeze_at": t0},
+                                      "initial": {"theta": 1e-4},
+                                      "actuator": {"max_rate": 100.0}}, ctrl))
+    late = np.max(np.abs(r["theta"][-500:]))
+    if stable:
+        assert late < 0.2e-4
+    else:
+        assert late > 100 * 1e-4
+
+
+def test_steady_crosswind_trims_at_zero_alpha(demonstrator):
+    """Steady lateral wind of 5 m/s at a frozen point, attitude + rate control (no drift
+    feedback), slosh damping 0.05: the static trim of the frozen-frame equations (lateral
+    force and pitching moment balance, homogeneous in theta, delta, alpha: no lateral gravity)
+    is alpha = theta = delta = 0 with the vehicle drifting with the air, z_dot = v_wind.
+    After 60 s: |alpha| below 2 % of v_wind/V (the initial angle of attack), z_dot within
+    0.1 % of v_wind."""
+    v = dataclasses.replace(demonstrator, tanks=tuple(dataclasses.replace(t, damping_ratio=0.05)
+                                                      for t in demonstrator.tanks))
+    r = simulate(v, {"time": {"start": 0.0, "end": 60.0, "freeze_at": 40.0},
+                     "controller": "demonstrator_hinf_controller",
+                     "wind": {"steady": 5.0, "projection": "lateral"}})
+    V = flight_point(v, 40.0).velocity
+    assert abs(r["alpha"][0]) == pytest.approx(np.arctan2(5.0, V), rel=1e-9)
+    assert np.max(np.abs(r["alpha"][-100:])) < 0.02 * 5.0 / V
+    assert r["z_dot"][-1] == pytest.approx(5.0, rel=1e-3)
+
+
+def test_scenario_errors_name_file_field_value(tmp_path):
+    """Bad scenario input is one InputError naming the file, the field and the value."""
+    p = tmp_path / "s.toml"
+    p.write_text('[time]\nstart = 0.0\nend = 10.0\n[wind]\nstedy = 3.0\n')
+    from gnc_slosh.description.scenario import load_scenario
+    with pytest.raises(InputError, match=r"s\.toml.*wind\.stedy"):
+        load_scenario(p)
+    p.write_text('[time]\nstart = 5.0\nend = 1.0\n')
+    with pytest.raises(InputError, match=r"time\.end.*1\.0"):
+        load_scenario(p)
+    p.write_text('[time]\nend = 1.0\n[initial]\nthetaa = 0.1\n')
+    with pytest.raises(InputError, match=r"initial\.thetaa.*not a state"):
+        simulate("vehicles/demonstrator.toml", p)
+    p.write_text('controller = "nope"\n[time]\nend = 1.0\n')
+    with pytest.raises(InputError, match=r"controller.*nope"):
+        load_scenario(p)
