@@ -2,7 +2,7 @@
 
 Each sub-command lives in a module of :mod:`gnc_slosh.report` with a
 ``register(subparsers)`` function.  Exit status: 0 success (``margins``: 1 when a requirement
-is violated); 2 an error in the input (any :class:`~gnc_slosh.errors.GncSloshError`, an
+is violated; ``simulate``: 1 when a scenario requirement is violated); 2 an error in the input (any :class:`~gnc_slosh.errors.GncSloshError`, an
 unreadable or unwritable path, a bad option), one line on standard error; 3 an internal error
 (any other exception: a bug), one line saying so and where to report it -- the Python traceback
 only with ``--debug`` (before or after the sub-command).
@@ -27,6 +27,7 @@ COMMANDS = [
     "gnc_slosh.report.margins",
     "gnc_slosh.report.dispersions",
     "gnc_slosh.report.tune",
+    "gnc_slosh.report.simulate",
     "gnc_slosh.report.check",
     "gnc_slosh.report.vehicles",
 ]

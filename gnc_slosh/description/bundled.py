@@ -34,7 +34,7 @@ __all__ = ["BundledFile", "bundled_path", "bundled_files", "bundled_dir", "resol
 
 #: File kinds and their suffix.
 KINDS = {"vehicle": ".toml", "controller": ".toml", "dispersions": ".toml",
-         "trajectory": ".csv", "requirements": ".toml"}
+         "trajectory": ".csv", "requirements": ".toml", "scenario": ".toml"}
 
 
 def bundled_dir() -> Path:
@@ -69,7 +69,8 @@ def _describe(path: Path) -> tuple[str, str]:
     data = tomllib.loads(path.read_text())
     kind = ("controller" if "gains" in data else
             "dispersions" if "parameters" in data else
-            "requirements" if "hardware" in data else "vehicle")
+            "requirements" if "hardware" in data else
+            "scenario" if "time" in data else "vehicle")
     source = data.get("provenance", {}).get("source", "")
     name = data.get("name", path.stem)
     return kind, f"{name}; source: {source}" if source else name

@@ -12,6 +12,7 @@ _LAZY = {
                      "danger_zone_figures"], "gnc_slosh.plotting.danger_zone"),
     **dict.fromkeys(["margins_plot", "margins_figures"], "gnc_slosh.plotting.margins"),
     **dict.fromkeys(["nichols_plot", "bode_plot", "nyquist_plot"], "gnc_slosh.plotting.nichols"),
+    "simulation_plot": "gnc_slosh.plotting.simulation",
     **dict.fromkeys(["hydroelastic_sweep_plot", "coupling_strength_plot",
                      "hydroelastic_mode_plot"], "gnc_slosh.plotting.hydroelastic"),
 }

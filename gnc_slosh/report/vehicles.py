@@ -23,7 +23,7 @@ def _run(args) -> int:
     width = max(len(f.name) for f in files)
     for kind, title in (("vehicle", "vehicles"), ("controller", "controllers"),
                         ("dispersions", "dispersion files"), ("trajectory", "trajectories"),
-                        ("requirements", "tuning requirements")):
+                        ("requirements", "tuning requirements"), ("scenario", "scenarios")):
         if args.kind not in (None, kind):
             continue
         out.write(f"\n{title}:\n")
@@ -47,6 +47,6 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         description="The vehicles, controllers, dispersion files and trajectories shipped with gnc_slosh: name "
                     "(usable in place of a file name), file and provenance.")
     p.add_argument("--kind", choices=("vehicle", "controller", "dispersions", "trajectory",
-                                      "requirements"),
+                                      "requirements", "scenario"),
                    help="list only this kind")
     p.set_defaults(func=_run)

@@ -42,6 +42,9 @@ __all__ = ["SimulationResult", "Simulation", "simulate", "prepare", "OMEGA_H", "
 OMEGA_H = 0.1
 #: Largest omega * h for the (well damped) TVC servo.
 OMEGA_H_SERVO = 0.25
+#: The peak of alpha is taken where the nominal dynamic pressure is at least this fraction of
+#: its maximum (near lift-off, at a few m/s of airspeed, alpha is large and meaningless).
+ALPHA_PEAK_Q = 0.01
 #: Signals recorded besides the states (see :class:`SimulationResult`).
 SIGNALS = ("alpha", "theta_imu", "theta_dot_imu", "delta_tvc", "delta_tvc_rate",
            "delta_tvc_cmd", "delta_tvc_cmd_undelayed", "v_wind", "dynamic_pressure",
@@ -67,7 +70,9 @@ class SimulationResult:
     peaks : dict of str to ndarray
         Per sample (shape (S,), or scalars for one run): ``<signal>`` the largest absolute
         value over every substep end for ``delta_tvc``, ``delta_tvc_rate`` and over every
-        frame for ``alpha``, ``q_alpha``, ``theta``, ``slosh`` (active modes); and
+        frame for ``alpha`` (where the nominal dynamic pressure is at least
+        :data:`ALPHA_PEAK_Q` of its maximum), ``q_alpha``, ``theta``, ``slosh`` (active
+        modes); and
         ``<signal>_time`` when it occurred (s).
     time_saturated : dict of str to ndarray
         Time spent at the position limit (``position``) and at the rate limit (``rate``), s.
@@ -479,6 +484,7 @@ def _run_chunk(sim: Simulation, y0, ws, index, keep, record_every, progress):
     tick = max(1, F // 100)
     sched = sim.schedule
     block = 200
+    q_floor = ALPHA_PEAK_Q * float(np.max(sched.properties.q_bar))
     zeros = np.zeros(S)
 
     def peak(name, val, t):
@@ -526,9 +532,10 @@ def _run_chunk(sim: Simulation, y0, ws, index, keep, record_every, progress):
         # outputs and peaks at t_k
         o = planar_outputs(x, p0, vw0)
         m_k = np.asarray(sched.column(row, "slosh_mass"))
-        dyn = float(sched.column(row, "q_bar")) * o["q_ratio"]
+        row_q = float(sched.column(row, "q_bar"))
+        dyn = row_q * o["q_ratio"]
         qa = dyn * o["alpha"]
-        peak("alpha", o["alpha"], t_k)
+        peak("alpha", np.where(row_q >= q_floor, o["alpha"], 0.0), t_k)
         peak("q_alpha", qa, t_k)
         peak("theta", x[:, 0], t_k)
         if ns:

@@ -1,0 +1,200 @@
+"""The ``gnc-slosh simulate`` command: a closed-loop flight through a scenario.
+
+``gnc-slosh simulate VEHICLE SCENARIO [--out DIR] [--csv] [--quiet]`` writes
+``time_history.parquet`` (column ``time`` plus every signal, SI units; Parquet through pyarrow,
+readable by pandas, polars, DuckDB, MATLAB), ``time_history.csv`` with ``--csv``,
+``report.md`` (each peak and its time, the time at the TVC limits, a verdict per requirement)
+and ``simulation.png``.  Exit status 0 when every requirement of the scenario holds, 1 when one
+is violated; input errors exit 2 (one line naming the file, the field and the value).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .. import __version__
+from ..description import load_vehicle
+from ..description.bundled import resolve
+from ..description.scenario import load_scenario
+from ..simulation import SimulationResult, requirement_verdicts, simulate
+from ._atomic import ReportFiles
+
+if TYPE_CHECKING:
+    import argparse
+
+__all__ = ["register", "write_report", "time_history_table"]
+
+#: SI unit of each recorded signal, for the report and the Parquet metadata.
+def _unit(name: str) -> str:
+    if name.endswith("_dot") or name in ("theta_dot_imu", "delta_tvc_rate"):
+        return "m/s" if name in ("z_dot", "x_axial_dot") or name.startswith("bend_") else "rad/s"
+    if name in ("z", "x_axial", "altitude") or name.startswith("bend_"):
+        return "m"
+    return {"v_wind": "m/s", "dynamic_pressure": "Pa", "q_alpha": "Pa rad",
+            "mach": "-"}.get(name, "rad")
+
+
+def time_history_table(result: SimulationResult) -> dict[str, np.ndarray]:
+    """The columns of ``time_history.parquet``: ``time`` (s) then every signal (SI)."""
+    return {"time": result.t, **{k: np.asarray(v) for k, v in result.signals.items()}}
+
+
+def _markdown(result, vehicle, verdicts, png, elapsed) -> str:
+    sc = result.scenario
+    ctrl = sc.controller
+    pk = result.peaks
+    deg = math.degrees
+    out = [f"# Simulation: {sc.name} on {vehicle.name}", "",
+           f"gnc_slosh {__version__}; vehicle `{vehicle.source}`, scenario `{sc.source}`; "
+           f"{result.t[0]:g} s to {result.t[-1]:g} s"
+           + (f", every parameter frozen at t = {sc.freeze_at:g} s" if sc.freeze_at is not None
+              else ", parameters varying along the trajectory (PCHIP)") + "; "
+           + (f"controller `{ctrl.name}` ({ctrl.source}) at {result.rate_hz:g} Hz, pure delay "
+              f"{ctrl.delay * 1e3:g} ms" if ctrl is not None else
+              "open loop (TVC held at zero)")
+           + f"; fixed-step RK4, h = {result.step * 1e3:.4g} ms ({result.substeps} per frame); "
+           f"{elapsed:.1f} s of computation.", "",
+           f"TVC limits: {result.max_deflection:.4g} rad ({deg(result.max_deflection):.3g} deg), "
+           f"{result.max_rate:.4g} rad/s ({deg(result.max_rate):.3g} deg/s); time at the "
+           f"position limit {result.time_saturated['position']:.3g} s, at the rate limit "
+           f"{result.time_saturated['rate']:.3g} s.", ""]
+    bad = [v for v in verdicts if not v.ok]
+    out += ["**Verdict: " + ("no requirement set.**" if not verdicts else
+                             "all requirements met.**" if not bad else
+                             f"{len(bad)} of {len(verdicts)} requirements violated "
+                             f"({', '.join(v.name for v in bad)}).**"), ""]
+    out += ["## Peaks", "", "| signal | peak (SI) | unit | presentation | time [s] |",
+            "|---|---|---|---|---|"]
+    rows = (("alpha", "alpha", "rad"), ("q_alpha", "q_alpha", "Pa rad"),
+            ("delta_tvc", "delta_tvc", "rad"), ("delta_tvc_rate", "delta_tvc_rate", "rad/s"),
+            ("largest active slosh angle", "slosh", "rad"),
+            ("attitude error (theta)", "theta", "rad"))
+    for label, key, unit in rows:
+        v = float(pk[key])
+        pres = (f"{deg(v) / 1e3:.4g} kPa deg" if unit == "Pa rad" else
+                f"{deg(v):.4g} deg" + ("/s" if unit == "rad/s" else ""))
+        out.append(f"| {label} | {v:.5g} | {unit} | {pres} | {float(pk[key + '_time']):.4g} |")
+    out += ["", "Peaks of delta_tvc and its rate are taken at every integration step, the "
+            "others at every frame; alpha where the nominal dynamic pressure is at least 1 % "
+            "of its maximum; the slosh angle counts modes with mass at that time.", ""]
+    if verdicts:
+        out += ["## Requirements", "", "| requirement | peak | limit (at that time) | unit | "
+                "time [s] | met |", "|---|---|---|---|---|---|"]
+        for v in verdicts:
+            out.append(f"| {v.name} | {v.peak:.5g} | {v.limit:.5g} | {v.unit} | {v.time:.4g} | "
+                       f"{'yes' if v.ok else '**no**'} |")
+        out.append("")
+    out += ["## Files", "", "- `time_history.parquet`: column `time` (s) and every signal in SI "
+            "units (states by their pitch-plane names, `alpha`, `q_alpha` in Pa rad, "
+            "`delta_tvc`, `delta_tvc_cmd`, `delta_tvc_rate`, `v_wind`, `dynamic_pressure`, "
+            "`mach`, ...).", "", f"![{png}]({png})", ""]
+    return "\n".join(out)
+
+
+def write_report(result: SimulationResult, vehicle, out_dir: str | os.PathLike[str], *,
+                 csv: bool = False, elapsed: float = 0.0) -> list[Path]:
+    """Write the Parquet time history, the Markdown report and the figure into ``out_dir``.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        One run.
+    vehicle : Vehicle
+        The vehicle simulated (named in the report).
+    out_dir : path
+        Output folder (created); all files are renamed into place together.
+    csv : bool
+        Also write ``time_history.csv``.
+    elapsed : float
+        Computation time stated in the report, s.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from ..plotting.simulation import simulation_plot
+
+    cols = time_history_table(result)
+    verdicts = requirement_verdicts(result)
+    art = simulation_plot(result, title=f"{result.scenario.name} ({vehicle.name})")
+    files = ReportFiles(out_dir)
+    try:
+        png = "simulation.png"
+        art["figure"].savefig(files.path(png), dpi=100, format="png")
+        import matplotlib.pyplot as plt
+        plt.close(art["figure"])
+        meta = {"gnc_slosh_version": __version__, "scenario": result.scenario.source,
+                "vehicle": vehicle.source,
+                "units": ";".join(f"{k}={'s' if k == 'time' else _unit(k)}" for k in cols)}
+        table = pa.table({k: pa.array(np.asarray(v, float)) for k, v in cols.items()},
+                         metadata={k: str(v) for k, v in meta.items()})
+        pq.write_table(table, files.path("time_history.parquet"))
+        if csv:
+            with files.open("time_history.csv") as fh:
+                fh.write(",".join(f"{k} [{'s' if k == 'time' else _unit(k)}]" for k in cols) + "\n")
+                np.savetxt(fh, np.column_stack(list(cols.values())), delimiter=",", fmt="%.10g")
+        files.write_text("report.md", _markdown(result, vehicle, verdicts, png, elapsed))
+    except BaseException:
+        files.discard()
+        raise
+    return files.commit()
+
+
+def _run(args) -> int:
+    from ._progress import Progress
+
+    vehicle = load_vehicle(resolve(args.vehicle, "vehicle"))
+    scenario = load_scenario(resolve(args.scenario, "scenario"))
+    bar = Progress(100, quiet=args.quiet)
+    state = {"done": 0}
+
+    def progress(frac):
+        k = int(frac * 100)
+        while state["done"] < min(k, 100):
+            bar.step(f"simulating ({state['done']} %)")
+            state["done"] += 1
+    t0 = time.perf_counter()
+    result = simulate(vehicle, scenario, progress=progress)
+    elapsed = time.perf_counter() - t0
+    bar.close()
+    paths = write_report(result, vehicle, args.out, csv=args.csv, elapsed=elapsed)
+    verdicts = requirement_verdicts(result)
+    bad = [v.name for v in verdicts if not v.ok]
+    print(f"{scenario.name} on {vehicle.name}: "
+          + ("requirements met" if not bad else f"requirements VIOLATED ({', '.join(bad)})")
+          + f"; wrote {', '.join(str(p) for p in paths)}")
+    return 1 if bad else 0
+
+
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``simulate`` sub-command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-command table of the ``gnc-slosh`` parser
+        (:func:`gnc_slosh.cli.build_parser`).
+    """
+    p = subparsers.add_parser(
+        "simulate", help="closed-loop nonlinear flight through a scenario: time histories "
+        "(Parquet), report, figure (exit 1 if a requirement is violated)",
+        description="Fly the vehicle through the scenario: time-varying nonlinear plant with "
+                    "slosh and bending, the controller as a discrete flight computer, TVC "
+                    "limits, wind and gusts.")
+    p.add_argument("vehicle", help="vehicle TOML file or bundled vehicle name")
+    p.add_argument("scenario", help="scenario TOML file or bundled scenario name "
+                   "(e.g. expendable_gust_scenario)")
+    p.add_argument("--out", default="simulation_report", help="output folder")
+    p.add_argument("--csv", action="store_true", help="also write time_history.csv")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run)
