@@ -13,7 +13,7 @@ if TYPE_CHECKING:
 
     from ..simulation import SimulationResult
 
-__all__ = ["simulation_plot"]
+__all__ = ["simulation_plot", "close_figure"]
 
 
 def simulation_plot(result: SimulationResult, *, axes: Sequence[Axes] | None = None,
@@ -105,3 +105,14 @@ def simulation_plot(result: SimulationResult, *, axes: Sequence[Axes] | None = N
         fig.suptitle(title)
     fig.tight_layout()
     return {"figure": fig, "axes": list(axes) + [ar], "lines": lines}
+
+
+def close_figure(fig) -> None:
+    """Release a pyplot figure once it is saved (long runs of the command line).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        A figure made by :func:`simulation_plot`.
+    """
+    plt.close(fig)

@@ -41,7 +41,18 @@ def _unit(name: str) -> str:
 
 
 def time_history_table(result: SimulationResult) -> dict[str, np.ndarray]:
-    """The columns of ``time_history.parquet``: ``time`` (s) then every signal (SI)."""
+    """The columns of ``time_history.parquet``.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        One run.
+
+    Returns
+    -------
+    dict of str to ndarray
+        ``time`` (s) then every recorded signal (SI units), each of shape ``(n_t,)``.
+    """
     return {"time": result.t, **{k: np.asarray(v) for k, v in result.signals.items()}}
 
 
@@ -122,7 +133,7 @@ def write_report(result: SimulationResult, vehicle, out_dir: str | os.PathLike[s
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from ..plotting.simulation import simulation_plot
+    from ..plotting.simulation import close_figure, simulation_plot
 
     cols = time_history_table(result)
     verdicts = requirement_verdicts(result)
@@ -131,8 +142,7 @@ def write_report(result: SimulationResult, vehicle, out_dir: str | os.PathLike[s
     try:
         png = "simulation.png"
         art["figure"].savefig(files.path(png), dpi=100, format="png")
-        import matplotlib.pyplot as plt
-        plt.close(art["figure"])
+        close_figure(art["figure"])
         meta = {"gnc_slosh_version": __version__, "scenario": result.scenario.source,
                 "vehicle": vehicle.source,
                 "units": ";".join(f"{k}={'s' if k == 'time' else _unit(k)}" for k in cols)}

@@ -70,7 +70,18 @@ class FlightComputer:
             self.sections.append((Ad, Bd[..., 0], Cd[:, 0, :], Dd[:, 0, 0]))
 
     def initial_state(self, n_samples: int) -> list[np.ndarray]:
-        """Zero section states, one ``(S, 2)`` array per section."""
+        """Zero section states.
+
+        Parameters
+        ----------
+        n_samples : int
+            Samples integrated together.
+
+        Returns
+        -------
+        list of ndarray
+            One ``(n_samples, 2)`` zero array per filter section.
+        """
         return [np.zeros((n_samples, 2)) for _ in self.sections]
 
     def step(self, k: int, y: np.ndarray, states: list[np.ndarray]) -> np.ndarray:

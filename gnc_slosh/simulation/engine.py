@@ -154,13 +154,34 @@ class Simulation:
         return self.scenario.start + self.dt * np.arange(self.n_frames)
 
     def param_time(self, t: np.ndarray) -> np.ndarray:
-        """Trajectory time of the parameters at simulation time ``t`` (the frozen time in a
-        frozen run)."""
+        """Trajectory time of the parameters at simulation times ``t``.
+
+        Parameters
+        ----------
+        t : ndarray
+            Simulation times, s.
+
+        Returns
+        -------
+        ndarray
+            ``t``, or the frozen time everywhere in a frozen run, s.
+        """
         t = np.asarray(t, float)
         return t if self.schedule.freeze_at is None else np.full(t.shape, self.schedule.freeze_at)
 
     def wind_at(self, t: np.ndarray) -> np.ndarray:
-        """``v_wind`` (m/s) at simulation times ``t`` (projection of the scenario applied)."""
+        """The lateral wind at simulation times ``t``.
+
+        Parameters
+        ----------
+        t : ndarray
+            Simulation times, s.
+
+        Returns
+        -------
+        ndarray
+            ``v_wind`` (m/s, +z), the scenario's projection applied.
+        """
         t = np.asarray(t, float)
         tp = self.param_time(t)
         alt = self._alt(tp)
@@ -170,7 +191,18 @@ class Simulation:
         return w
 
     def arrays_at(self, t: float) -> PlanarArrays:
-        """Plant parameters at simulation time ``t``."""
+        """Plant parameters at one simulation time.
+
+        Parameters
+        ----------
+        t : float
+            Simulation time, s.
+
+        Returns
+        -------
+        PlanarArrays
+            The interpolated parameters (SI).
+        """
         return self.schedule.arrays(self.schedule.table(self.param_time(np.array([t])))[0])
 
     def rhs(self, t: float, y: np.ndarray, cmd: float) -> np.ndarray:

@@ -55,26 +55,62 @@ class PlantSchedule:
 
     @property
     def n_slosh(self) -> int:
+        """Number of slosh modes (fixed state layout)."""
         return len(self.slosh_names)
 
     @property
     def n_bend(self) -> int:
+        """Number of bending modes."""
         return len(self.bending_names)
 
     def table(self, t: np.ndarray) -> np.ndarray:
-        """Every parameter at times ``t``: shape ``(len(t), P)`` (columns in :attr:`_cols`)."""
+        """Every parameter at trajectory times ``t``.
+
+        Parameters
+        ----------
+        t : ndarray
+            Trajectory times, s (any shape; flattened).
+
+        Returns
+        -------
+        ndarray, shape (len(t), P)
+            The interpolated frozen-time fields (columns: :meth:`column`).
+        """
         t = np.atleast_1d(np.asarray(t, float))
         if self._interp is None:
             return np.broadcast_to(self._nodes[0], (t.size, self._nodes.shape[1]))
         return self._interp(t)
 
     def column(self, row: np.ndarray, name: str) -> np.ndarray:
-        """Column ``name`` of rows of :meth:`table` (``(..., k)`` for per-mode fields)."""
+        """One field of rows of :meth:`table`.
+
+        Parameters
+        ----------
+        row : ndarray, shape (..., P)
+            Rows of :meth:`table`.
+        name : str
+            A :class:`~gnc_slosh.properties.frozen_time.FrozenTimeProperties` field name.
+
+        Returns
+        -------
+        ndarray
+            Shape ``(...)``, or ``(..., k)`` for a per-mode field.
+        """
         sl = self._cols[name]
         return row[..., sl]
 
     def arrays(self, row: np.ndarray) -> PlanarArrays:
-        """The :class:`~gnc_slosh._core.planar.PlanarArrays` of one row of :meth:`table`.
+        """The parameters of the planar kernel from rows of :meth:`table`.
+
+        Parameters
+        ----------
+        row : ndarray, shape (..., P)
+            Rows of :meth:`table`.
+
+        Returns
+        -------
+        PlanarArrays
+            Fields of shape ``(...)`` (rigid body) and ``(..., k)`` (modes), SI.
 
         Notes
         -----
@@ -98,9 +134,19 @@ class PlantSchedule:
             sig_imu=c("bending_sigma_imu"))
 
     def climb_sine(self, t: np.ndarray) -> np.ndarray:
-        """:math:`\\sin\\gamma = \\dot h / V` at times ``t`` (1 where V is below 1 m/s or frozen
-        at V below 1 m/s; 0 in a frozen run, whose altitude does not change: then the nominal
-        value at ``freeze_at``)."""
+        """Sine of the nominal flight-path angle.
+
+        Parameters
+        ----------
+        t : ndarray
+            Trajectory times, s (``freeze_at`` in a frozen run).
+
+        Returns
+        -------
+        ndarray
+            :math:`\\sin\\gamma = \\dot h/V` from the trajectory's altitude (PCHIP derivative),
+            clipped to [-1, 1]; 1 where the airspeed is below 1 m/s.
+        """
         t = np.atleast_1d(np.asarray(t, float))
         p = self.properties
         tt = t if self.freeze_at is None else np.full(t.shape, self.freeze_at)
@@ -112,8 +158,14 @@ class PlantSchedule:
         return np.where(V > 1.0, np.clip(hd / np.where(V > 1.0, V, 1.0), -1.0, 1.0), 1.0)
 
     def omega_max(self) -> float:
-        """Fastest plant mode along the schedule, rad/s: bending and active slosh frequencies
-        (:math:`\\sqrt{\\Gamma/L}`)."""
+        """Fastest plant mode along the schedule.
+
+        Returns
+        -------
+        float
+            The largest bending or active slosh frequency (:math:`\\sqrt{\\Gamma/L}`) at the
+            nodes, rad/s.
+        """
         p = self.properties
         w = [0.0]
         if p.bending_omega.size:
