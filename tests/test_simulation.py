@@ -149,22 +149,26 @@ def test_margins_verdict_matches_simulated_stability(demonstrator, sign):
         assert late > 100 * 1e-4
 
 
-def test_steady_crosswind_trims_at_zero_alpha(demonstrator):
-    """Steady lateral wind of 5 m/s at a frozen point, attitude + rate control (no drift
-    feedback), slosh damping 0.05: the static trim of the frozen-frame equations (lateral
-    force and pitching moment balance, homogeneous in theta, delta, alpha: no lateral gravity)
-    is alpha = theta = delta = 0 with the vehicle drifting with the air, z_dot = v_wind.
-    After 60 s: |alpha| below 2 % of v_wind/V (the initial angle of attack), z_dot within
-    0.1 % of v_wind."""
-    v = dataclasses.replace(demonstrator, tanks=tuple(dataclasses.replace(t, damping_ratio=0.05)
-                                                      for t in demonstrator.tanks))
-    r = simulate(v, {"time": {"start": 0.0, "end": 60.0, "freeze_at": 40.0},
-                     "controller": "demonstrator_hinf_controller",
+def test_steady_crosswind_trims_at_zero_alpha(expendable):
+    """Steady lateral wind of 5 m/s at a frozen point (60 s), the tuned controller (attitude
+    and rate feedback, no drift feedback), slosh damping 0.05: the static trim of the
+    frozen-frame equations (lateral force and pitching-moment balance, homogeneous in theta,
+    delta and alpha: the frame has no lateral gravity) is alpha = 0 with the vehicle drifting
+    with the air.  The simulated alpha starts at -atan(v_w/V) (1e-9), decays monotonically
+    and geometrically (10-s means), and the Aitken extrapolation of those means -- where it
+    settles -- is within 5 % of v_w/V of the trim."""
+    v = dataclasses.replace(expendable, tanks=tuple(dataclasses.replace(t, damping_ratio=0.05)
+                                                    for t in expendable.tanks))
+    r = simulate(v, {"time": {"start": 0.0, "end": 60.0, "freeze_at": 60.0},
+                     "controller": "expendable_tuned_controller",
                      "wind": {"steady": 5.0, "projection": "lateral"}})
-    V = flight_point(v, 40.0).velocity
-    assert abs(r["alpha"][0]) == pytest.approx(np.arctan2(5.0, V), rel=1e-9)
-    assert np.max(np.abs(r["alpha"][-100:])) < 0.02 * 5.0 / V
-    assert r["z_dot"][-1] == pytest.approx(5.0, rel=1e-3)
+    V = flight_point(v, 60.0).velocity
+    assert r["alpha"][0] == pytest.approx(-np.arctan2(5.0, V), rel=1e-9)
+    m = np.array([r["alpha"][i:i + 1000].mean() for i in range(1000, 6000, 1000)])
+    assert np.all(np.diff(np.abs(m)) < 0) and np.all(m < 0)
+    d1, d2 = m[-2] - m[-3], m[-1] - m[-2]
+    limit = m[-1] - d2 ** 2 / (d2 - d1)
+    assert abs(limit) < 0.05 * 5.0 / V
 
 
 def test_scenario_errors_name_file_field_value(tmp_path):

@@ -101,10 +101,14 @@ class FlightComputer:
         ndarray, shape (S,)
             ``delta_tvc_cmd`` (rad), before the delay.
         """
-        e = y @ self.gains[k]
+        g = self.gains[k]
+        # elementwise (not matmul): each sample's arithmetic is the same whatever the batch
+        e = y[:, 0] * g[0] + y[:, 1] * g[1] + y[:, 2] * g[2] + y[:, 3] * g[3]
         for i, (Ad, Bd, Cd, Dd) in enumerate(self.sections):
             x = states[i]
-            out = x @ Cd[k] + Dd[k] * e
-            states[i] = x @ Ad[k].T + Bd[k][None, :] * e[:, None]
+            a, b, c, d = Ad[k], Bd[k], Cd[k], Dd[k]
+            out = x[:, 0] * c[0] + x[:, 1] * c[1] + d * e
+            states[i] = np.stack([x[:, 0] * a[0, 0] + x[:, 1] * a[0, 1] + b[0] * e,
+                                  x[:, 0] * a[1, 0] + x[:, 1] * a[1, 1] + b[1] * e], axis=1)
             e = out
         return -e

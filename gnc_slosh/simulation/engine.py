@@ -543,14 +543,15 @@ def _run_chunk(sim: Simulation, y0, ws, index, keep, record_every, progress):
             raw = sched.table(sim.param_time(tt.ravel()))
             P = pack(sched.arrays(raw)).reshape(kk.size, 2 * n + 1, -1)
             raw0 = raw.reshape(kk.size, 2 * n + 1, -1)[:, 0]
+            A0 = sched.arrays(raw0)
             W = sim.wind_at(tt.ravel()).reshape(kk.size, 2 * n + 1)
         kb = k % block
         row = raw0[kb]
-        p0 = sched.arrays(row)
+        p0 = PlanarArrays(*(f[kb] for f in A0))
         vw0 = W[kb, 0] * ws
+        o = planar_outputs(x, p0, vw0)
         # flight computer at t_k
         if comp is not None and k < F:
-            o = planar_outputs(x, p0, vw0)
             y = np.stack([o["theta_imu"] + sens.theta_imu_bias,
                           o["theta_dot_imu"] + sens.theta_dot_imu_bias, x[:, 2], x[:, 3]],
                          axis=1)
@@ -562,7 +563,6 @@ def _run_chunk(sim: Simulation, y0, ws, index, keep, record_every, progress):
         ci = (j0 - d_sub) // n
         cmd_now = cmds[ci] if ci >= 0 else zeros
         # outputs and peaks at t_k
-        o = planar_outputs(x, p0, vw0)
         m_k = np.asarray(sched.column(row, "slosh_mass"))
         row_q = float(sched.column(row, "q_bar"))
         dyn = row_q * o["q_ratio"]

@@ -52,6 +52,9 @@ class PlantSchedule:
     _interp: PchipInterpolator | None
     _nodes: np.ndarray
     _cols: dict
+    _hdot: PchipInterpolator | None = None
+    _traj_t: np.ndarray | None = None
+    _traj_v: np.ndarray | None = None
 
     @property
     def n_slosh(self) -> int:
@@ -150,11 +153,10 @@ class PlantSchedule:
         t = np.atleast_1d(np.asarray(t, float))
         p = self.properties
         tt = t if self.freeze_at is None else np.full(t.shape, self.freeze_at)
-        alt = PchipInterpolator(p.t, p.altitude) if p.t.size > 1 else None
-        if alt is None:
+        if self._hdot is None:
             return np.ones(t.shape)
-        hd = alt.derivative()(tt)
-        V = np.interp(tt, p.t, p.velocity)
+        hd = self._hdot(tt)
+        V = np.interp(tt, self._traj_t, self._traj_v)
         return np.where(V > 1.0, np.clip(hd / np.where(V > 1.0, V, 1.0), -1.0, 1.0), 1.0)
 
     def omega_max(self) -> float:
@@ -229,6 +231,10 @@ def plant_schedule(vehicle: Vehicle, *, freeze_at: float | None = None,
     nodes = np.concatenate(blocks, axis=1)
     interp = PchipInterpolator(props.t, nodes, axis=0, extrapolate=True) \
         if props.t.size > 1 else None
+    # climb rate of the trajectory itself (a frozen run evaluates it at freeze_at)
+    full = traj
+    hdot = PchipInterpolator(full.t, full.altitude).derivative() if full.t.size > 1 else None
     return PlantSchedule(properties=props, freeze_at=freeze_at,
                          slosh_names=props.slosh_names, bending_names=props.bending_names,
-                         _interp=interp, _nodes=nodes, _cols=cols)
+                         _interp=interp, _nodes=nodes, _cols=cols, _hdot=hdot,
+                         _traj_t=full.t, _traj_v=full.airspeed)
