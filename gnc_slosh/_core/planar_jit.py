@@ -257,9 +257,11 @@ def _frame_serial(x, a, prm, vw, cmd, h, ns, nb, na, omega, zeta, dmax, rmax,
                       pk_d, pk_dt, pk_r, pk_rt, sat_p, sat_r, t0)
 
 
-#: Batches at least this large use the threaded kernel (thread start-up costs more than it
-#: saves on a few samples, much more on a loaded machine).
-PARALLEL_MIN = 64
+#: Batches at least this large use the threaded kernel.  One frame of 1000 samples is about
+#: 5 ms of serial work, while starting the threads cost up to 15-20 ms per call on a shared,
+#: loaded 2-core machine (measured): threads pay off only for very large batches; run
+#: chunks in separate processes instead.
+PARALLEL_MIN = 100_000
 
 
 def rk4_frame(x, a, prm, vw, cmd, h, ns, nb, na, omega, zeta, dmax, rmax,

@@ -258,14 +258,14 @@ def _read_profile(path: Path, src: str, where: str) -> tuple[np.ndarray, np.ndar
     for r, ln in enumerate(rows[1:], start=2):
         cells = [c.strip() for c in ln.split(",")]
         try:
-            a, w = float(cells[ia]), float(cells[iw])
+            av, wv = float(cells[ia]), float(cells[iw])
         except (ValueError, IndexError):
             raise InputError(fsrc, f"row {r}", ln, "needs a number in each of "
                              f"'{want[0]}' and '{want[1]}'") from None
-        if not (math.isfinite(a) and math.isfinite(w)):
+        if not (math.isfinite(av) and math.isfinite(wv)):
             raise InputError(fsrc, f"row {r}", ln, "values must be finite")
-        alt.append(a)
-        wind.append(w)
+        alt.append(av)
+        wind.append(wv)
     A = np.array(alt)
     if np.any(np.diff(A) <= 0):
         i = int(np.argmax(np.diff(A) <= 0)) + 1

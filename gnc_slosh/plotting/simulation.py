@@ -38,6 +38,7 @@ def simulation_plot(result: SimulationResult, *, axes: Sequence[Axes] | None = N
     """
     if result.batch:
         raise ValueError("simulation_plot draws one run, not a batch")
+    fig: Any
     if axes is None:
         fig, ax = plt.subplots(5, 1, figsize=(9, 13), sharex=True)
         axes = list(ax)

@@ -241,7 +241,7 @@ def _scenario(scenario) -> Scenario:
         return scenario_from_dict(scenario, "<scenario>")
     if isinstance(scenario, (str, os.PathLike)):
         from ..description.bundled import resolve
-        return load_scenario(resolve(scenario, "scenario"))
+        return load_scenario(resolve(Path(scenario), "scenario"))
     raise InputError("simulate", "scenario", type(scenario).__name__,
                      "must be a Scenario, a path or a mapping with the scenario file's keys")
 
@@ -251,7 +251,7 @@ def _vehicle(vehicle) -> Vehicle:
         return vehicle
     if isinstance(vehicle, (str, os.PathLike)):
         from ..description.bundled import resolve
-        return load_vehicle(resolve(vehicle, "vehicle"))
+        return load_vehicle(resolve(Path(vehicle), "vehicle"))
     raise InputError("simulate", "vehicle", type(vehicle).__name__,
                      "must be a Vehicle or a path")
 
@@ -465,12 +465,14 @@ def simulate(vehicle: Vehicle | str | os.PathLike[str],
     peaks = {k: np.concatenate([p[2][k] for p in parts]) for k in parts[0][2]}
     sat = {k: np.concatenate([p[3][k] for p in parts]) for k in parts[0][3]}
     active = parts[0][4]
+    peaks_out: dict[str, Any] = peaks
+    sat_out: dict[str, Any] = sat
     if samples is None:
         sig = {k: v[0] for k, v in sig.items()}
-        peaks = {k: float(v[0]) for k, v in peaks.items()}
-        sat = {k: float(v[0]) for k, v in sat.items()}
+        peaks_out = {k: float(v[0]) for k, v in peaks.items()}
+        sat_out = {k: float(v[0]) for k, v in sat.items()}
     return SimulationResult(
-        t=t, signals=sig, peaks=peaks, time_saturated=sat, state_names=sim.state_names,
+        t=t, signals=sig, peaks=peaks_out, time_saturated=sat_out, state_names=sim.state_names,
         slosh_names=sim.schedule.slosh_names, bending_names=sim.schedule.bending_names,
         slosh_active=active, max_deflection=sim.max_deflection, max_rate=sim.max_rate,
         step=sim.h, rate_hz=sim.scenario.rate_hz, substeps=sim.substeps,

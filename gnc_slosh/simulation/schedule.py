@@ -153,7 +153,7 @@ class PlantSchedule:
         t = np.atleast_1d(np.asarray(t, float))
         p = self.properties
         tt = t if self.freeze_at is None else np.full(t.shape, self.freeze_at)
-        if self._hdot is None:
+        if self._hdot is None or self._traj_t is None or self._traj_v is None:
             return np.ones(t.shape)
         hd = self._hdot(tt)
         V = np.interp(tt, self._traj_t, self._traj_v)
@@ -220,12 +220,14 @@ def plant_schedule(vehicle: Vehicle, *, freeze_at: float | None = None,
         props = frozen_time_properties(vehicle, [freeze_at])
     else:
         props = frozen_time_properties(vehicle)
-    cols, blocks, at = {}, [], 0
+    cols: dict[str, int | slice] = {}
+    blocks: list[np.ndarray] = []
+    at = 0
     for name in _SCALARS + _SLOSH + _BEND:
-        v = np.asarray(getattr(props, name), float)
-        v2 = v[:, None] if v.ndim == 1 else v
+        arr = np.asarray(getattr(props, name), float)
+        v2 = arr[:, None] if arr.ndim == 1 else arr
         k = v2.shape[1]
-        cols[name] = slice(at, at + k) if v.ndim == 2 else at
+        cols[name] = slice(at, at + k) if arr.ndim == 2 else at
         at += k
         blocks.append(v2)
     nodes = np.concatenate(blocks, axis=1)

@@ -74,14 +74,14 @@ def scenario_wind(spec: WindSpec, *, altitude_at: Callable[[float], float] | Non
         t = np.asarray(t, float)
         h = np.asarray(altitude, float)
         w = np.full(np.broadcast(t, h).shape, spec.steady)
-        if spec.profile_altitude is not None:
+        if spec.profile_altitude is not None and spec.profile_wind is not None:
             w = w + np.interp(h, spec.profile_altitude, spec.profile_wind)
         for g in gusts:
             s = (h - g[1]) if g[0] == "altitude" else (t - g[1])
             w = w + g[3] * gust_shape(s, g[2])
         return w
 
-    gusts = []
+    gusts: list[tuple[str, float, float, float]] = []
     for g in spec.gusts:
         if g.length is not None:        # measured in altitude
             h0 = g.onset_altitude if g.onset_altitude is not None else \
@@ -90,6 +90,7 @@ def scenario_wind(spec: WindSpec, *, altitude_at: Callable[[float], float] | Non
         else:
             t0 = g.onset_time if g.onset_time is not None else \
                 _need(time_at)(float(g.onset_altitude))  # type: ignore[arg-type]
+            assert g.duration is not None
             gusts.append(("time", t0, g.duration, g.amplitude))
     return wind
 
