@@ -19,7 +19,8 @@ __all__ = ["simulation_plot", "close_figure"]
 def simulation_plot(result: SimulationResult, *, axes: Sequence[Axes] | None = None,
                     title: str | None = None) -> dict[str, Any]:
     """Angle of attack and q-alpha (with the envelope), TVC deflection and rate (with the
-    limits), active slosh angles and attitude error against time.
+    limits), active slosh angles and attitude error against time (alpha and q-alpha are not
+    drawn where the dynamic pressure is below 1 % of its peak: near lift-off).
 
     Parameters
     ----------
@@ -50,7 +51,11 @@ def simulation_plot(result: SimulationResult, *, axes: Sequence[Axes] | None = N
                                               "attitude")}
     req = result.scenario.requirements
     a0 = axes[0]
-    lines["alpha"] += a0.plot(t, deg(result["alpha"]), label="alpha")
+    # near lift-off (a few m/s of airspeed) alpha is large and meaningless: not drawn where
+    # the dynamic pressure is below 1 % of its peak over the run
+    qd = np.asarray(result["dynamic_pressure"])
+    airy = qd >= 0.01 * np.max(qd) if qd.size and np.max(qd) > 0 else np.ones(t.shape, bool)
+    lines["alpha"] += a0.plot(t, deg(np.where(airy, result["alpha"], np.nan)), label="alpha")
     if req.max_alpha is not None:
         for s in (1, -1):
             lines["alpha"] += a0.plot(t, np.full(t.shape, s * deg(req.max_alpha)), "r--",
@@ -59,7 +64,7 @@ def simulation_plot(result: SimulationResult, *, axes: Sequence[Axes] | None = N
     a0.legend(loc="upper right", fontsize=8)
     a1 = axes[1]
     qa = result["q_alpha"]
-    lines["q_alpha"] += a1.plot(t, deg(qa) / 1e3, label="q alpha")
+    lines["q_alpha"] += a1.plot(t, deg(np.where(airy, qa, np.nan)) / 1e3, label="q alpha")
     lim = req.q_alpha_limit(t=t, mach=result["mach"])
     if lim is not None:
         for s in (1, -1):

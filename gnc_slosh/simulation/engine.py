@@ -70,8 +70,8 @@ class SimulationResult:
     peaks : dict of str to ndarray
         Per sample (shape (S,), or scalars for one run): ``<signal>`` the largest absolute
         value over every substep end for ``delta_tvc``, ``delta_tvc_rate`` and over every
-        frame for ``alpha`` (where the nominal dynamic pressure is at least
-        :data:`ALPHA_PEAK_Q` of its maximum), ``q_alpha``, ``theta``, ``slosh`` (active
+        frame for ``alpha`` and ``q_alpha`` (where the nominal dynamic pressure is at least
+        :data:`ALPHA_PEAK_Q` of its maximum), ``theta``, ``slosh`` (active
         modes); and
         ``<signal>_time`` when it occurred (s).
     time_saturated : dict of str to ndarray
@@ -87,6 +87,11 @@ class SimulationResult:
         RK4 steps per frame.
     scenario : Scenario
     vehicle_source : str
+    batch : bool
+        Signals have a leading sample axis.
+    scenario_q_bar : ndarray or None
+        Nominal dynamic pressure at the schedule's nodes, Pa (for the alpha and q-alpha peak
+        floor, :data:`ALPHA_PEAK_Q`).
     """
 
     t: np.ndarray
@@ -105,6 +110,7 @@ class SimulationResult:
     scenario: Scenario
     vehicle_source: str
     batch: bool = False
+    scenario_q_bar: np.ndarray | None = None
 
     def __getitem__(self, name: str) -> np.ndarray:
         """The time history of signal ``name`` (KeyError naming the valid ones)."""
@@ -476,7 +482,8 @@ def simulate(vehicle: Vehicle | str | os.PathLike[str],
         slosh_names=sim.schedule.slosh_names, bending_names=sim.schedule.bending_names,
         slosh_active=active, max_deflection=sim.max_deflection, max_rate=sim.max_rate,
         step=sim.h, rate_hz=sim.scenario.rate_hz, substeps=sim.substeps,
-        scenario=sim.scenario, vehicle_source=sim.vehicle.source, batch=samples is not None)
+        scenario=sim.scenario, vehicle_source=sim.vehicle.source, batch=samples is not None,
+        scenario_q_bar=np.asarray(sim.schedule.properties.q_bar))
 
 
 def _run_chunk(sim: Simulation, y0, ws, index, keep, record_every, progress):
@@ -570,7 +577,7 @@ def _run_chunk(sim: Simulation, y0, ws, index, keep, record_every, progress):
         dyn = row_q * o["q_ratio"]
         qa = dyn * o["alpha"]
         peak("alpha", np.where(row_q >= q_floor, o["alpha"], 0.0), t_k)
-        peak("q_alpha", qa, t_k)
+        peak("q_alpha", np.where(row_q >= q_floor, qa, 0.0), t_k)
         peak("theta", x[:, 0], t_k)
         if ns:
             peak("slosh", np.where(m_k > 0, np.abs(x[:, 4:4 + 2 * ns:2]), 0.0).max(axis=1), t_k)

@@ -58,7 +58,8 @@ def requirement_verdicts(result: SimulationResult) -> list[Verdict]:
     -----
     Peaks of ``delta_tvc`` and its rate are taken over every integration step, the others
     over every frame (:attr:`SimulationResult.peaks`); the q-alpha envelope is compared with
-    the recorded history (every recorded frame).
+    the recorded history (every recorded frame) where the air-relative dynamic pressure is
+    at least 1 % of the nominal maximum (not near lift-off).
     """
     if result.batch:
         raise ValueError("requirement_verdicts takes one run, not a batch")
@@ -67,7 +68,11 @@ def requirement_verdicts(result: SimulationResult) -> list[Verdict]:
     lim = req.q_alpha_limit(t=result.t, mach=result["mach"]) if "mach" in result.signals \
         else None
     if lim is not None and "q_alpha" in result.signals:
+        from .engine import ALPHA_PEAK_Q
+        q_nom = np.max(result.scenario_q_bar) if result.scenario_q_bar is not None else 0.0
         qa = np.abs(result["q_alpha"])
+        if "dynamic_pressure" in result.signals and q_nom > 0:
+            qa = np.where(np.asarray(result["dynamic_pressure"]) >= ALPHA_PEAK_Q * q_nom, qa, 0.0)
         ratio = qa / lim
         i = int(np.argmax(ratio))
         out.append(Verdict("q_alpha", float(qa[i]), float(result.t[i]), float(lim[i]),
