@@ -88,14 +88,8 @@ def _qalpha(sim):
     return f
 
 
-def main(argv=None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--samples", type=int, default=1000)
-    ap.add_argument("--baseline-samples", type=int, default=3)
-    ap.add_argument("--quick", action="store_true")
-    args = ap.parse_args(argv)
-    n = 100 if args.quick else args.samples
-    k = 1 if args.quick else args.baseline_samples
+def measure(n: int, k: int) -> dict:
+    """Time ``n`` batched flights and ``k`` baseline flights; print and return the figures."""
     vehicle = load_vehicle(bundled_path("expendable", "vehicle"))
     scenario = load_scenario(bundled_path("expendable_gust_scenario", "scenario"))
     scale, psi = _samples(n)
@@ -141,7 +135,26 @@ def main(argv=None) -> dict:
           "Pa rad")
     print(f"  ratio baseline / gnc_slosh: {ratio:.1f}x (goal >= {GOAL:.0f}x)")
     return {"ratio": ratio, "t_batch": t_batch, "t_base": t_base, "rtol": rtol,
-            "err_rk4": err_rk4}
+            "err_rk4": err_rk4, "n": n, "k": k}
+
+
+def figures(quick: bool = True) -> list[dict]:
+    """The row of ``benchmarks/run_all.py``."""
+    r = measure(100, 1) if quick else measure(1000, 3)
+    return [{"job": f"simulate: {r['n']} expendable flights batched vs solve_ivp loop",
+             "gnc_slosh_s": r["t_batch"], "baseline_s": r["t_base"], "goal": ">= 30x",
+             "note": f"baseline timed on {r['k']} flight(s), scaled"}]
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--samples", type=int, default=1000)
+    ap.add_argument("--baseline-samples", type=int, default=3)
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args(argv)
+    if args.quick:
+        return measure(100, 1)
+    return measure(args.samples, args.baseline_samples)
 
 
 if __name__ == "__main__":
