@@ -349,7 +349,7 @@ def scenario_from_dict(data: Mapping[str, Any], source: str = "<scenario>", *,
     Parameters
     ----------
     data : mapping
-        The file's keys (as :func:`tomllib.loads` returns them).
+        The file's keys (as ``tomllib.loads`` returns them).
     source : str
         Names the scenario in error messages.
     base : path-like, optional

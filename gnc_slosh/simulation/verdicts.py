@@ -22,7 +22,7 @@ class Verdict:
         ``alpha``.
     peak : float
         Largest absolute value (SI; for ``q_alpha`` with an envelope: the largest ratio
-        |q alpha| / limit times the limit at that time).
+        abs(q alpha) / limit times the limit at that time).
     time : float
         When it occurred, s.
     limit : float
