@@ -184,6 +184,9 @@ def test_scenario_errors_name_file_field_value(tmp_path):
     p.write_text('[time]\nend = 1.0\n[initial]\nthetaa = 0.1\n')
     with pytest.raises(InputError, match=r"initial\.thetaa.*not a state"):
         simulate("vehicles/demonstrator.toml", p)
+    p.write_text('[time]\nend = 1000.0\n')
+    with pytest.raises(InputError, match=r"s\.toml.*time\.end.*1000.*outside the trajectory"):
+        simulate("vehicles/demonstrator.toml", p)
     p.write_text('controller = "nope"\n[time]\nend = 1.0\n')
     with pytest.raises(InputError, match=r"controller.*nope"):
         load_scenario(p)

@@ -290,7 +290,7 @@ def prepare(vehicle: Vehicle | str | os.PathLike[str],
     """
     sc, veh = _scenario(scenario), _vehicle(vehicle)
     span = None if sc.freeze_at is not None else (sc.start, sc.end)
-    sched = plant_schedule(veh, freeze_at=sc.freeze_at, span=span)
+    sched = plant_schedule(veh, freeze_at=sc.freeze_at, span=span, source=sc.source)
     dt = 1.0 / sc.rate_hz
     n_frames = max(1, int(round((sc.end - sc.start) / dt)))
     ctrl = sc.controller

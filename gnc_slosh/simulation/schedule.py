@@ -179,7 +179,8 @@ class PlantSchedule:
 
 
 def plant_schedule(vehicle: Vehicle, *, freeze_at: float | None = None,
-                   span: tuple[float, float] | None = None) -> PlantSchedule:
+                   span: tuple[float, float] | None = None,
+                   source: str | None = None) -> PlantSchedule:
     """The smoothly interpolated plant of ``vehicle`` along its trajectory.
 
     Parameters
@@ -190,6 +191,8 @@ def plant_schedule(vehicle: Vehicle, *, freeze_at: float | None = None,
         Hold every parameter at this trajectory time, s.
     span : (float, float), optional
         Simulated times, s; must lie inside the trajectory.
+    source : str, optional
+        The file that set ``span`` and ``freeze_at`` (named in errors; default the vehicle's).
 
     Returns
     -------
@@ -211,11 +214,11 @@ def plant_schedule(vehicle: Vehicle, *, freeze_at: float | None = None,
     if span is not None:
         for key, v in (("time.start", span[0]), ("time.end", span[1])):
             if v < t0 - 1e-9 or v > t1 + 1e-9:
-                raise InputError(vehicle.source, key, v, f"outside the trajectory "
+                raise InputError(source or vehicle.source, key, v, f"outside the trajectory "
                                  f"[{t0:g}, {t1:g}] s ({traj.source})")
     if freeze_at is not None:
         if freeze_at < t0 - 1e-9 or freeze_at > t1 + 1e-9:
-            raise InputError(vehicle.source, "time.freeze_at", freeze_at, f"outside the "
+            raise InputError(source or vehicle.source, "time.freeze_at", freeze_at, f"outside the "
                              f"trajectory [{t0:g}, {t1:g}] s ({traj.source})")
         props = frozen_time_properties(vehicle, [freeze_at])
     else:
