@@ -132,3 +132,57 @@ def test_free_vehicle_conserves_energy_and_momentum(expendable_60):
     assert abs(e1["p_z"] - e0["p_z"]) / scale_p < 1e-9
     assert abs(e1["h"] - e0["h"]) / max(abs(e0["h"]), 1.0) < 1e-9
     assert np.max(np.abs(x[0, 4:4 + 2 * ns:2])) > 0.3          # the pendula did swing
+
+
+@pytest.mark.parametrize("name", ["demonstrator_controller", "demonstrator_hinf_controller",
+                                  "expendable_controller", "expendable_tuned_controller"])
+def test_flight_computer_is_the_margins_controller_discretised(name):
+    """Every bundled controller: the flight computer's sections are those of
+    models.loop_assembly (the controller gnc-slosh margins analyses): the discrete chain's
+    frequency response at z = exp(j w T) equals the continuous controller_matrices response at
+    s = j (2/T) tan(w T/2) (the Tustin map; 1e-9 relative), and a notch, prewarped, matches
+    the continuous notch at its own frequency (1e-9)."""
+    from gnc_slosh.description.controller import load_controller
+    from gnc_slosh.models.loop_assembly import controller_matrices, section_matrices
+    from gnc_slosh.simulation.computer import FlightComputer
+
+    ctrl = load_controller(f"vehicles/{name}.toml")
+    T = 0.01
+    times = np.array([ctrl.gains.time[0], 0.5 * (ctrl.gains.time[0] + ctrl.gains.time[-1])])
+    fc = FlightComputer(ctrl, times, T)
+    A, B, C, D = controller_matrices(ctrl, times, actuator=False)
+
+    def resp(a, b, c, d, s):
+        n = a.shape[-1]
+        return (c @ np.linalg.solve(s * np.eye(n) - a, b) + d) if n else d
+
+    for k in range(times.size):
+        for w in (0.5, 3.0, 20.0, 150.0):
+            z = np.exp(1j * w * T)
+            hd = np.ones(1, complex)
+            for (Ad, Bd, Cd, Dd), f in zip(fc.sections, ctrl.filters):
+                if f.kind == "notch":
+                    continue
+                hd = hd * (Cd[k] @ np.linalg.solve(z * np.eye(2) - Ad[k], Bd[k]) + Dd[k])
+            s = 1j * (2 / T) * np.tan(w * T / 2)
+            hc = np.ones(1, complex)
+            for f in ctrl.filters:
+                if f.kind == "notch":
+                    continue
+                p = f.at([times[k]])[0]
+                Ac, Bc, Cc, Dc = section_matrices(*p)
+                hc = hc * resp(Ac, Bc, Cc, Dc, s)[0]
+            np.testing.assert_allclose(hd, hc, rtol=1e-9)
+            if not any(f.kind == "notch" for f in ctrl.filters):   # whole chain with gains
+                full = resp(A[k], B[k], C[k], D[k], s)[0]
+                np.testing.assert_allclose(hd[0] * fc.gains[k], full, rtol=1e-9)
+        for (Ad, Bd, Cd, Dd), f in zip(fc.sections, ctrl.filters):
+            if f.kind != "notch":
+                continue
+            p = f.at([times[k]])[0]
+            w0 = p[2]
+            z = np.exp(1j * w0 * T)
+            hd = Cd[k] @ np.linalg.solve(z * np.eye(2) - Ad[k], Bd[k]) + Dd[k]
+            Ac, Bc, Cc, Dc = section_matrices(*p)
+            np.testing.assert_allclose(hd, resp(Ac, Bc, Cc, Dc, 1j * w0)[0], rtol=1e-9,
+                                       atol=1e-12)
