@@ -448,6 +448,9 @@ def _subcommand_argvs(name, path, tmp_path):
         req = str(Path(DEMO).with_name("demonstrator_requirements.toml"))
         return [[name, path, "--requirements", req, "--out", out, "--quiet"],
                 [name, DEMO, "--requirements", path, "--out", out, "--quiet"]]
+    if name == "simulate":
+        return [[name, path, "demonstrator_gust_scenario", "--out", out, "--quiet"],
+                [name, DEMO, path, "--out", out, "--quiet"]]
     if name == "vehicles":
         return []   # lists the bundled files: it reads no input file
     return [[name, path]]   # sub-commands added later: their first argument is a file
