@@ -113,7 +113,7 @@ def simulation_plot(result: SimulationResult, *, axes: Sequence[Axes] | None = N
     return {"figure": fig, "axes": list(axes) + [ar], "lines": lines}
 
 
-def close_figure(fig) -> None:
+def close_figure(fig: Any) -> None:
     """Release a pyplot figure once it is saved (long runs of the command line).
 
     Parameters

@@ -28,6 +28,8 @@ from ._atomic import ReportFiles
 if TYPE_CHECKING:
     import argparse
 
+    from ..description import Vehicle
+
 __all__ = ["register", "write_report", "time_history_table"]
 
 #: SI unit of each recorded signal, for the report and the Parquet metadata.
@@ -108,8 +110,9 @@ def _markdown(result, vehicle, verdicts, png, elapsed) -> str:
     return "\n".join(out)
 
 
-def write_report(result: SimulationResult, vehicle, out_dir: str | os.PathLike[str], *,
-                 csv: bool = False, elapsed: float = 0.0) -> list[Path]:
+def write_report(result: SimulationResult, vehicle: Vehicle,
+                 out_dir: str | os.PathLike[str], *, csv: bool = False,
+                 elapsed: float = 0.0) -> list[Path]:
     """Write the Parquet time history, the Markdown report and the figure into ``out_dir``.
 
     Parameters
