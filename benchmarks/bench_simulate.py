@@ -59,7 +59,8 @@ def _samples(n, seed=7):
 
 
 def _window_accuracy(vehicle, scenario, scale, psi0):
-    """Worst |q_alpha| error over 63.5-66 s (the gust) of RK4 and of solve_ivp at several rtol, against
+    """Worst |q_alpha| error over 63.5-66 s (the gust) of RK4 and of solve_ivp at several rtol,
+    against
     DOP853 at rtol 1e-10."""
     import dataclasses
     sc = dataclasses.replace(scenario, start=63.5, end=66.0)

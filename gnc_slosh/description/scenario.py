@@ -383,7 +383,8 @@ def scenario_from_dict(data: Mapping[str, Any], source: str = "<scenario>", *,
     ctrl = None
     if top.has("controller"):
         ctrl = _resolve_controller(top.string("controller", top.get("controller")), folder, top)
-    fc = top.table("flight_computer") if top.has("flight_computer") else Table(source, "flight_computer", {})
+    fc = top.table("flight_computer") if top.has("flight_computer") else \
+        Table(source, "flight_computer", {})
     fc.check_keys(keys("scenario.flight_computer"))
     rate = fc.number("rate_hz", fc.get("rate_hz", DEFAULT_RATE_HZ), positive=True,
                      bound="frequency")

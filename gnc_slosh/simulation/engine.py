@@ -4,12 +4,15 @@ flight computer, the TVC servo with limits, winds; batched over samples.
 Integration: explicit fourth-order Runge-Kutta with a fixed step :math:`h = T_c/n`, the frame
 period :math:`T_c` divided into the fewest substeps :math:`n` that keep
 :math:`\omega h \le 0.1` for the fastest bending or active slosh mode along the run
-(:data:`OMEGA_H`) and :math:`\omega h \le 0.25` for the servo (:data:`OMEGA_H_SERVO`) and, when possible, put the controller's pure
-delay on a substep boundary (else it is rounded to the nearest substep).  The command of frame
-:math:`k` is held on :math:`[t_k + \tau, t_{k+1} + \tau)`; parameters and wind are evaluated
-at every Runge-Kutta stage time; the right-hand side is
-:func:`gnc_slosh._core.planar.planar_derivative` (also what the ``solve_ivp`` oracle of the
-tests integrates, through :meth:`Simulation.rhs`).
+(:data:`OMEGA_H`) and :math:`\omega h \le 0.25` for the servo (:data:`OMEGA_H_SERVO`) and,
+when possible, put the controller's pure delay on a substep boundary (else it is rounded to
+the nearest substep).  The command of frame :math:`k` is held on
+:math:`[t_k + \tau, t_{k+1} + \tau)`; parameters and wind are evaluated at every Runge-Kutta
+stage time.  The right-hand side is the compiled
+:func:`gnc_slosh._core.planar_jit.full_derivative` (equal to the numpy
+:func:`gnc_slosh._core.planar.planar_derivative` and to the Kane form of
+:func:`gnc_slosh.models.nonlinear.planar_rhs`, tested), also what the ``solve_ivp`` oracle of
+the tests integrates, through :meth:`Simulation.rhs`.
 """
 
 from __future__ import annotations
