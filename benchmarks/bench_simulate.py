@@ -21,14 +21,15 @@ Goal: >= 30x.  Also printed: peak resident memory and the first call (compile or
 Run: ``python benchmarks/bench_simulate.py [--samples N] [--baseline-samples K] [--quick]``
 (``--quick``: N = 100, K = 1, under 5 minutes on 2 cores).
 
-Measured on 2026-12-25 on the shared 2-core machine while other jobs ran (the process got
-about 34 % of a core, so wall times are long; the ratio compares two runs of the same
-process): RK4 error on the gust window 2.6e-5 Pa rad, solve_ivp rtol 1e-5 2.2e-5 (peak q-alpha
-3.4e3 Pa rad), baseline DOP853 rtol 1e-5.  Full (N = 1000, K = 3): batched 407 s, baseline
-88.5 s per flight (88,477 s for 1000, scaled), **217.3x**, peak resident memory 262 MiB, 11 min
-wall.  ``--quick``: batched 37.0 s for 100, baseline 154.6 s for one flight, **417.6x**, 3 min
-34 s wall.  First call after an install (empty numba cache): the frame kernels compile in
-about 5 s of CPU (22 s wall on the loaded machine); with the cache, about 1 s.
+Measured on 2026-12-25 on the shared 2-core machine.  Both modes: RK4 error on the gust
+window 2.6e-5 Pa rad, solve_ivp rtol 1e-5 2.2e-5 (peak q-alpha 3.4e3 Pa rad), so the baseline
+runs DOP853 at rtol 1e-5.  ``--quick`` (machine otherwise idle): batched 11.1 s for 100
+flights, baseline 39.0 s for one flight, **350.1x**, 54 s wall, peak resident memory 209 MiB.
+Full (N = 1000, K = 3; other jobs ran, the process got about a third of a core, both timings
+slowed alike): batched 407 s, baseline 88.5 s per flight (88,477 s for 1000, scaled),
+**217.3x**, peak resident memory 262 MiB, 11 min wall.  First call after an install (empty
+numba cache): the frame kernels compile in about 5 s of CPU (22 s wall on the loaded
+machine); from the cache, well under 1 s.
 """
 
 from __future__ import annotations
