@@ -186,3 +186,35 @@ def test_flight_computer_is_the_margins_controller_discretised(name):
             Ac, Bc, Cc, Dc = section_matrices(*p)
             np.testing.assert_allclose(hd, resp(Ac, Bc, Cc, Dc, 1j * w0)[0], rtol=1e-9,
                                        atol=1e-12)
+
+
+def test_pendulum_damper_dissipates_exactly_its_power():
+    """Damped large-angle pendulum (zeta = 0.05, theta0 = 90 deg) on a body of 1e12 kg and
+    1e12 kg m^2 under Gamma = 9.81: the energy 1/2 m L^2 psi_dot^2 + m Gamma L (1 - cos psi)
+    never increases, and its loss over 10 s equals the integral of the damper power
+    c psi_dot^2 with c = 2 zeta m L^2 sqrt(Gamma/L) (the hinge damper of the linear model), to
+    1e-6 relative (Simpson's rule at 1 ms; the check that caught Basilisk issue 1484,
+    shared/notes/timedomain.md sec. 3.4 item 3)."""
+    L, g, m, zeta = 1.3, 9.81, 1.0, 0.05
+    row = _one_pendulum(0.0, L=L, g=g)
+    row[11 + 3] = zeta                      # zeta_k of the packed row (m, L, l_h, zeta)
+    h, n = 1e-3, 1
+    prm = np.tile(row, (2 * n + 1, 1))
+    x = np.zeros((1, 8))
+    x[0, 4] = np.pi / 2
+    z = np.zeros(1)
+    psi, psid = [x[0, 4]], [x[0, 5]]
+    for _ in range(10000):
+        rk4_frame(x, np.zeros((1, 0)), prm, np.zeros((2 * n + 1, 1)), np.zeros((n, 1)), h,
+                  1, 0, 0, 0.0, -1.0, 0.1, 1.0, z.copy(), z.copy(), z.copy(), z.copy(),
+                  z.copy(), z.copy(), 0.0)
+        psi.append(x[0, 4])
+        psid.append(x[0, 5])
+    psi, psid = np.array(psi), np.array(psid)
+    E = 0.5 * m * L ** 2 * psid ** 2 + m * g * L * (1 - np.cos(psi))
+    c = 2 * zeta * m * L ** 2 * np.sqrt(g / L)
+    p = c * psid ** 2
+    dissipated = h / 3 * (p[0] + p[-1] + 4 * p[1:-1:2].sum() + 2 * p[2:-1:2].sum())
+    assert np.all(np.diff(E) <= 1e-12 * E[0])
+    assert (E[0] - E[-1]) / dissipated == pytest.approx(1.0, abs=1e-6)
+    assert E[-1] < 0.2 * E[0]                       # it did damp
