@@ -149,26 +149,41 @@ def test_margins_verdict_matches_simulated_stability(demonstrator, sign):
         assert late > 100 * 1e-4
 
 
-def test_steady_crosswind_trims_at_zero_alpha(expendable):
-    """Steady lateral wind of 5 m/s at a frozen point (60 s), the tuned controller (attitude
-    and rate feedback, no drift feedback), slosh damping 0.05: the static trim of the
-    frozen-frame equations (lateral force and pitching-moment balance, homogeneous in theta,
-    delta and alpha: the frame has no lateral gravity) is alpha = 0 with the vehicle drifting
-    with the air.  The simulated alpha starts at -atan(v_w/V) (1e-9), decays monotonically
-    and geometrically (10-s means), and the Aitken extrapolation of those means -- where it
-    settles -- is within 5 % of v_w/V of the trim."""
+def test_steady_crosswind_alpha_settles_at_static_trim(expendable):
+    """Steady lateral wind of 5 m/s at a frozen point (60 s), the tuned controller with drift
+    feedback added (K_z = -1e-3 rad/m, K_z_dot = -5e-3 rad s/m; closed loop stable by
+    gnc-slosh margins), slosh damping 0.05.  Static trim, derived by hand from the force and
+    moment balances with every acceleration zero and z_dot = 0 (pendula along the apparent
+    gravity, psi = -theta; bending at its static deflection):
+    T beta - m_tot Gamma theta - N_alpha alpha = 0,
+    -l_tvc T beta + phi_tvc q T + l_cp N_alpha alpha + Gamma theta sum(m_k l_h,k) = 0,
+    M omega^2 q = phi_tvc T beta, alpha = theta - v_w/V.  The simulated alpha (mean over
+    the last 10 s of 120 s) equals the trim alpha to 0.5 % and z_dot settles below 5 mm/s."""
     v = dataclasses.replace(expendable, tanks=tuple(dataclasses.replace(t, damping_ratio=0.05)
                                                     for t in expendable.tanks))
-    r = simulate(v, {"time": {"start": 0.0, "end": 60.0, "freeze_at": 60.0},
-                     "controller": "expendable_tuned_controller",
-                     "wind": {"steady": 5.0, "projection": "lateral"}})
-    V = flight_point(v, 60.0).velocity
-    assert r["alpha"][0] == pytest.approx(-np.arctan2(5.0, V), rel=1e-9)
-    m = np.array([r["alpha"][i:i + 1000].mean() for i in range(1000, 6000, 1000)])
-    assert np.all(np.diff(np.abs(m)) < 0) and np.all(m < 0)
-    d1, d2 = m[-2] - m[-3], m[-1] - m[-2]
-    limit = m[-1] - d2 ** 2 / (d2 - d1)
-    assert abs(limit) < 0.05 * 5.0 / V
+    t0, vw = 60.0, 5.0
+    ctrl = load_controller("vehicles/expendable_tuned_controller.toml")
+    g = ctrl.gains
+    ctrl = dataclasses.replace(ctrl, gains=GainSchedule(
+        time=g.time, attitude=g.attitude, rate=g.rate, drift=np.full(g.time.size, -1e-3),
+        drift_rate=np.full(g.time.size, -5e-3), source="test"))
+    assert bool(controller_margins(v, ctrl, [t0]).closed_loop_stable[0])
+    fp = flight_point(v, t0)
+    m_tot = fp.mass + sum(s.mass for s in fp.slosh)
+    T, G, Na, V = fp.thrust, fp.accel, fp.normal_force_slope, fp.velocity
+    l_tvc, l_cp = fp.x_tvc - fp.x_cg, fp.x_cp - fp.x_cg
+    S = sum(s.mass * (s.x_hinge - fp.x_cg) for s in fp.slosh)
+    b = fp.bending[0]
+    A = np.array([[-m_tot * G - Na, T, 0.0],
+                  [l_cp * Na + G * S, -l_tvc * T, b.phi_tvc * T],
+                  [0.0, b.phi_tvc * T, -b.generalized_mass * b.omega ** 2]])
+    theta, _, _ = np.linalg.solve(A, [-Na * vw / V, l_cp * Na * vw / V, 0.0])
+    alpha_trim = theta - vw / V
+    r = simulate(v, _with({"time": {"start": 0.0, "end": 120.0, "freeze_at": t0},
+                           "wind": {"steady": vw, "projection": "lateral"}}, ctrl))
+    assert r["alpha"][0] == pytest.approx(-np.arctan2(vw, V), rel=1e-9)
+    assert np.mean(r["alpha"][-1000:]) == pytest.approx(alpha_trim, rel=5e-3)
+    assert np.max(np.abs(r["z_dot"][-1000:])) < 5e-3
 
 
 def test_scenario_errors_name_file_field_value(tmp_path):
