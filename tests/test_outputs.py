@@ -36,9 +36,11 @@ COMMANDS = {
     "tune": (["tune", "demonstrator", "--requirements", "demonstrator_requirements",
               "--time-limit", "600", "--quiet"], "--out"),
     "properties": (["properties", "demonstrator"], "--csv"),
+    "simulate": (["simulate", "demonstrator", "demonstrator_gust_scenario", "--quiet"],
+                 "--out"),
 }
 _MODULE = {"danger-zone": "danger_zone", "margins": "margins", "dispersions": "dispersions",
-           "tune": "tune", "properties": "properties"}
+           "tune": "tune", "properties": "properties", "simulate": "simulate"}
 
 
 def run_cli(argv, capsys):
@@ -109,7 +111,8 @@ def test_every_output_option_goes_through_the_one_check():
         registered = {flag for _, flag, _ in p.get_default("_output_options") or ()}
         for a in p._actions:
             flags = set(a.option_strings)
-            if flags & {"--out", "--csv"}:
+            # a flag that takes no value (simulate --csv: "also write CSV") names no path
+            if flags & {"--out", "--csv"} and a.nargs != 0:
                 assert flags <= registered, (name, flags)
                 seen.add(name)
     assert seen == set(COMMANDS)

@@ -20,6 +20,7 @@ import numpy as np
 
 from .. import __version__
 from ..description import load_vehicle
+from ._output import output_option
 from ..description.bundled import resolve
 from ..description.scenario import load_scenario
 from ..simulation import SimulationResult, requirement_verdicts, simulate
@@ -207,7 +208,8 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p.add_argument("vehicle", help="vehicle TOML file or bundled vehicle name")
     p.add_argument("scenario", help="scenario TOML file or bundled scenario name "
                    "(e.g. expendable_gust_scenario)")
-    p.add_argument("--out", default="simulation_report", help="output folder")
+    output_option(p, "--out", default="simulation_report",
+                  help="output folder (created; checked before any work)")
     p.add_argument("--csv", action="store_true", help="also write time_history.csv")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
