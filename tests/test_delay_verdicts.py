@@ -338,3 +338,33 @@ def test_cli_margins_same_verdict(demo, tmp_path):
     for t, want in ((10.0, True), (40.0, True), (89.0, False)):
         k = int(np.argmin(np.abs(times - t)))
         assert abs(times[k] - t) < 1e-9 and stable[k] == want, (t, stable[k])
+
+
+def test_hidden_origin_eigenvalue_is_unstable_without_the_eigenvalue_count():
+    """An uncontrollable integrator the loop observes (review of issue 24): feedback cannot
+    move its origin eigenvalue, so the closed loop is marginal, not stable, also when the
+    delay-bandwidth product leaves the eigenvalue count undefined (it was called stable from
+    the Nyquist count alone at 0.66 s, unstable at 0.05 s)."""
+    G = control.ss(control.tf([0.02 * 1e4], [1.0, 2.0, 1e4]))
+    A = np.block([[np.asarray(G.A), np.zeros((2, 1))], [np.zeros((1, 2)), np.zeros((1, 1))]])
+    B = np.vstack([np.asarray(G.B), [[0.0]]])
+    C = np.hstack([np.asarray(G.C), [[1.0]]])
+    L = control.ss(A, B, C, np.asarray(G.D))
+    for tau in (0.05, 0.66):
+        m = loop_margins(L, delay=tau)
+        assert m.stability_determined
+        assert not m.closed_loop_stable, tau
+
+
+def test_unresolved_upper_gain_margin_leaves_the_verdict():
+    """|L| ~ 0.5 up to 1e4 rad/s with 1 s of delay: the third scan cannot resolve every phase
+    crossover above 0.45, so the upper gain margin is NaN (not resolved; a requirement check
+    fails on it, undefined being a failure), but the loop is stable and determined, as the
+    Pade oracle says."""
+    L = control.ss(control.tf([0.5, 0.005], [1e-8, 2e-4, 1.0, 0.0]))
+    m = loop_margins(L, delay=1.0)
+    assert m.closed_loop_stable and m.stability_determined
+    assert oracle_unstable(L, 1.0) == 0
+    m3 = loop_margins(L, delay=0.3)       # resolved: about 6 dB
+    assert abs(20 * np.log10(m3.gain_margin_upper) - 6.02) < 0.1
+    assert np.isnan(m.gain_margin_upper) or abs(m.gain_margin_upper - m3.gain_margin_upper) < 1e-6

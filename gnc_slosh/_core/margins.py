@@ -361,15 +361,18 @@ def pade_sections(tau, omega_b):
     closed-loop eigenvalues of the approximant loop equals the exact count when
     :math:`\omega_b` is the highest gain crossover: above it :math:`|L| < 1`, and the
     all-pass approximant (:math:`|P| = 1`) cannot add an encirclement of :math:`-1` there.
-    Zero delay (or one of less than :math:`10^{-10}` rad of phase at
-    :math:`\max(1, \omega_b)`): 0 sections.
+    The phase errors of the sections add up: at most ``MAX_PADE_SECTIONS`` times
+    :math:`8.5\cdot 10^{-6}` rad (1.4e-4 rad).  Zero delay (or one of less than
+    :math:`10^{-6}` rad of phase at :math:`\max(1, \omega_b)`): 0 sections.
     """
     tau = np.asarray(tau, float)
     wb = np.where(np.isfinite(omega_b) & (omega_b > 0), omega_b, 0.0)
     x = wb * tau
-    # a delay whose phase is below 1e-10 rad at max(1 rad/s, the bandwidth) is left out
-    # (its Pade poles, ~1/tau, would overflow: a 5e-324 s delay)
-    use = tau * np.maximum(wb, 1.0) >= 1e-10
+    # a delay whose phase is below 1e-6 rad at max(1 rad/s, the bandwidth) is left out: its
+    # Pade poles (~1/tau) would overflow (a 5e-324 s delay) or, at 1e-10 s, widen the
+    # marginal tolerance of the count (1e-13 of the spectral radius) past a lightly damped
+    # closed-loop pole
+    use = tau * np.maximum(wb, 1.0) >= 1e-6
     return np.where(use, np.maximum(1, np.ceil(x / PADE_X_MAX)), 0).astype(np.int64)
 
 
@@ -523,7 +526,8 @@ def _undetermined_reason(determined, has, nax, resolved, tau, omega_b):
     for k in np.flatnonzero(~determined):
         nyq = ("undamped open-loop modes on the imaginary axis" if nax[k] else
                "the frequency scan could not resolve the loop within its sample limit"
-               if has[k] and not resolved[k] else "no finite frequency response")
+               if has[k] and not resolved[k] else "no frequency response" if not has[k]
+               else "the winding of 1 + L is not an integer or not finite")
         secs = int(pade_sections(tau[k], omega_b[k]))
         eig = (f"a Pade approximant of the {tau[k]:g} s delay would need {secs} sections "
                f"(more than {MAX_PADE_SECTIONS})" if secs > MAX_PADE_SECTIONS
@@ -700,6 +704,12 @@ def loop_margin_kernel(factors, tau, *, omega_user=None, skew=0.0, eig_check=Fal
                       np.where(nyq_ok, z_nyq == 0, eig_ok & (z_eig == 0)))
     stable &= ~improper
     stable &= np.isfinite(sc["L_last"]) | ~has
+    # origin eigenvalues the loop does not see stay closed-loop eigenvalues at 0 whatever the
+    # feedback (marginal, not stable): decided without the eigenvalue count, which may be
+    # undefined for a long delay
+    hidden_fail = hidden0 & ~eig_ok
+    stable &= ~hidden_fail
+    determined |= hidden_fail
     # improper or ill-posed loops are decided (unstable); a loop neither count decides is
     # reported undetermined, and stable is False there
     reason = _undetermined_reason(determined, has, nax, resolved, tau, omega_b)

@@ -531,7 +531,10 @@ def loop_margins(L: control.StateSpace | control.TransferFunction, *, delay: flo
     phase :math:`\omega\tau` would need more samples than the scan allows, the phase of
     :math:`L` is resolved only where :math:`|L| \ge 1` and, for the upper gain margin, down
     to 0.9 times the largest :math:`|L| < 1` at a phase crossover
-    (:func:`gnc_slosh._core.margins._rescan_delayed`); every crossing found is kept (no cap).
+    (:func:`gnc_slosh._core.margins._rescan_delayed`): for such a loop the phase crossovers
+    listed are those above that level, and where even that scan cannot be resolved the
+    upper gain margin is NaN (not resolved) while the verdict stands.  No fixed buffer caps
+    the crossings.
 
     Examples
     --------

@@ -188,8 +188,9 @@ class FrozenTimeProperties(ArrayRecord):
     r"""Frozen-time properties of a vehicle at a batch of flight points (SI; stations from the datum).
 
     The batch shape is that of ``t``: ``(n_t,)`` along a trajectory, ``(S, n_t)`` for ``S``
-    dispersed vehicles.  Batch operations (:meth:`take`, :meth:`concat`, :meth:`reshape`,
-    :meth:`flatten`, :meth:`tile`) act on every batch array of the sub-records and keep the
+    dispersed vehicles.  Batch operations (``take``, ``concat``, ``reshape``, ``flatten``,
+    ``tile`` of :class:`~gnc_slosh.properties.record.ArrayRecord`) act on every batch array
+    of the sub-records and keep the
     names, the source and ``x_extent``.
 
     Attributes
