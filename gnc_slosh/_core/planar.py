@@ -15,8 +15,11 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from numba.extending import register_jitable
 
-__all__ = ["PlanarArrays", "planar_derivative", "planar_outputs", "servo_derivative",
+from ._jit import JIT
+
+__all__ = ["PlanarArrays", "solve_sym3", "planar_derivative", "planar_outputs", "servo_derivative",
            "state_size", "energy_momentum"]
 
 
@@ -49,6 +52,42 @@ class PlanarArrays(NamedTuple):
     sig_tvc: np.ndarray   #: mode slope at the gimbal, 1/m
     sig_imu: np.ndarray   #: mode slope at the IMU, 1/m
 
+
+
+@register_jitable(**JIT)
+def solve_sym3(a11, a22, a33, a12, a13, a23, q1, q2, q3):
+    r"""Solve the symmetric 3x3 system :math:`A x = q` by cofactors (Cramer's rule).
+
+    Scalars in the compiled kernels (:mod:`.planar_jit`), arrays element-wise in numpy: one
+    definition for both.
+
+    Parameters
+    ----------
+    a11, a22, a33, a12, a13, a23 : float or ndarray
+        The upper triangle of :math:`A`.
+    q1, q2, q3 : float or ndarray
+        The right-hand side.
+
+    Returns
+    -------
+    x1, x2, x3 : float or ndarray
+        The solution.
+
+    Notes
+    -----
+    :math:`x = \operatorname{adj}(A) q / \det A`, with :math:`\det A = a_{11}c_{11} +
+    a_{12}c_{12} + a_{13}c_{13}` (cofactors :math:`c_{ij}`; any linear-algebra text, e.g.
+    Strang, *Introduction to Linear Algebra*, 5th ed. 2016, Sec. 5.3).
+    """
+    c11 = a22 * a33 - a23 * a23
+    c12 = a13 * a23 - a12 * a33
+    c13 = a12 * a23 - a13 * a22
+    c22 = a11 * a33 - a13 * a13
+    c23 = a12 * a13 - a11 * a23
+    c33 = a11 * a22 - a12 * a12
+    det = a11 * c11 + a12 * c12 + a13 * c13
+    return ((c11 * q1 + c12 * q2 + c13 * q3) / det, (c12 * q1 + c22 * q2 + c23 * q3) / det,
+            (c13 * q1 + c23 * q2 + c33 * q3) / det)
 
 def state_size(n_slosh: int, n_bend: int) -> int:
     """Number of plant states: ``4 + 2 n_slosh + 2 n_bend + 2`` (axial pair last)."""
@@ -181,17 +220,7 @@ def planar_derivative(x: np.ndarray, p: PlanarArrays, delta: np.ndarray,
         a12 = a12 + np.sum(m * g1 * g2, axis=1)
         a13 = a13 + np.sum(m * g1 * g3, axis=1)
         a23 = a23 + np.sum(m * g2 * g3, axis=1)
-    # symmetric 3x3 solve by cofactors
-    c11 = a22 * a33 - a23 * a23
-    c12 = a13 * a23 - a12 * a33
-    c13 = a12 * a23 - a13 * a22
-    c22 = a11 * a33 - a13 * a13
-    c23 = a12 * a13 - a11 * a23
-    c33 = a11 * a22 - a12 * a12
-    det = a11 * c11 + a12 * c12 + a13 * c13
-    thdd = (c11 * q_th + c12 * q_z + c13 * q_x) / det
-    zdd = (c12 * q_th + c22 * q_z + c23 * q_x) / det
-    xdd = (c13 * q_th + c23 * q_z + c33 * q_x) / det
+    thdd, zdd, xdd = solve_sym3(a11, a22, a33, a12, a13, a23, q_th, q_z, q_x)
 
     dx = np.empty_like(x)
     dx[:, 0] = thd

@@ -16,7 +16,7 @@ import numba
 import numpy as np
 
 from ._jit import JIT
-from .planar import PlanarArrays
+from .planar import PlanarArrays, solve_sym3
 
 __all__ = ["pack", "derivative_batch", "rk4_frame", "full_derivative", "N_RIGID"]
 
@@ -103,16 +103,7 @@ def _deriv(x, prm, ns, nb, delta, vw, dx):
         a12 += m * g1 * g2
         a13 += m * g1 * g3
         a23 += m * g2 * g3
-    c11 = a22 * a33 - a23 * a23
-    c12 = a13 * a23 - a12 * a33
-    c13 = a12 * a23 - a13 * a22
-    c22 = a11 * a33 - a13 * a13
-    c23 = a12 * a13 - a11 * a23
-    c33 = a11 * a22 - a12 * a12
-    det = a11 * c11 + a12 * c12 + a13 * c13
-    thdd = (c11 * q_th + c12 * q_z + c13 * q_x) / det
-    zdd = (c12 * q_th + c22 * q_z + c23 * q_x) / det
-    xdd = (c13 * q_th + c23 * q_z + c33 * q_x) / det
+    thdd, zdd, xdd = solve_sym3(a11, a22, a33, a12, a13, a23, q_th, q_z, q_x)
     dx[0] = thd
     dx[1] = thdd
     dx[2] = zd
