@@ -38,6 +38,7 @@ A requirements TOML file (example: ``gnc_slosh/data/vehicles/expendable_requirem
     time_limit = 1800.0          # s, wall clock
     bending_frequency_scales = [0.85, 1.15]   # optional: robust to the bending frequency
     bending_corner = {damping_ratio = 0.5}    # optional: with other bending fields scaled
+    start = "expendable_tuned_controller"     # optional: warm start from a controller's schedule
 
 The accepted keys, their units and rules are listed in :mod:`gnc_slosh.description.schema`
 (and in the generated file-format reference).  Every value error names the file, the field
@@ -46,6 +47,7 @@ and the value.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from collections.abc import Mapping
@@ -220,6 +222,10 @@ class DesignOptions(ArrayEq):
         Scales of other bending fields (``BENDING_CORNER_FIELDS``: damping ratio, mode
         deflections and slopes, generalised mass) applied to every scaled vehicle: the
         corner of a dispersion box the robust design covers (empty: none), -.
+    start : pathlib.Path or None
+        A controller file whose schedule, evaluated at each design time, is the first warm
+        start of that design point (a retune from a flown or earlier design: every point
+        starts in that schedule's design family); None: the neighbouring designs only.
     """
 
     times: np.ndarray | None = None
@@ -235,9 +241,15 @@ class DesignOptions(ArrayEq):
     verify_step: float = 0.0
     bending_frequency_scales: tuple = ()
     bending_corner: FrozenDict = field(default_factory=FrozenDict)
+    start: Path | None = None
 
     def __post_init__(self):
         c = Check("DesignOptions")
+        if self.start is not None:
+            if not isinstance(self.start, (str, Path)) or not str(self.start):
+                c.fail("start", self.start, "must be a controller file (a path or a bundled "
+                       "controller name)")
+            set_fields(self, start=Path(self.start))
         corner = self.bending_corner
         if not isinstance(corner, Mapping):
             c.fail("bending_corner", corner, "must be a table of bending fields and scales, "
@@ -378,22 +390,27 @@ def crossover_table(tab: Table) -> tuple[float, float]:
     return lo, hi
 
 
+def _referenced_file(tab: Table, key: str, source: str, kind: str) -> Path:
+    """The file named by ``tab[key]``: a path relative to the requirements file's folder,
+    else (a plain name) a bundled file of ``kind``."""
+    name = tab.string(key, tab.get(key))
+    here = Path(source).parent / name
+    if here.is_file():
+        return here
+    if Path(name).name == name:
+        try:
+            return bundled_path(name, kind)
+        except InputError as exc:
+            tab.fail(key, name, f"is neither a file next to {Path(source).name} nor a "
+                     f"bundled {kind} file ({exc.reason})")
+    tab.fail(key, name, f"no such file (relative to {Path(source).parent})")
+
+
 def _dispersions(tab: Table, source: str) -> DispersionOptions:
     """The ``[dispersions]`` table; its file is a path relative to the requirements file's
     folder, else (a plain name) a bundled dispersion file."""
     tab.check_keys(keys("requirements.dispersions"))
-    name = tab.string("file", tab.get("file"))
-    here = Path(source).parent / name
-    if here.is_file():
-        path = here
-    elif Path(name).name == name:
-        try:
-            path = bundled_path(name, "dispersions")
-        except InputError as exc:
-            tab.fail("file", name, f"is neither a file next to {Path(source).name} nor a "
-                     f"bundled dispersion file ({exc.reason})")
-    else:
-        tab.fail("file", name, f"no such file (relative to {Path(source).parent})")
+    path = _referenced_file(tab, "file", source, "dispersions")
     opts = {k: tab.get(k) for k in ("design_samples", "rounds") if tab.has(k)}
     return tab.build(DispersionOptions, None, path=path, **opts)
 
@@ -424,6 +441,9 @@ def requirements_from_dict(data: dict, source: str = "<requirements>") -> TuneRe
     hardware = _hardware(top.table("hardware"))
     structure = part("structure", TuneStructure)
     design = part("design", DesignOptions)
+    if design.start is not None:   # (a controller file next to this one, or a bundled one)
+        design = dataclasses.replace(design, start=_referenced_file(
+            top.table("design"), "start", source, "controller"))
     bands = tuple(t.make(GainBand, keys("requirements.gain_stabilisation"))
                   for t in top.tables("gain_stabilisation"))
     cross = crossover_table(top.table("crossover")) if top.has("crossover") else None

@@ -366,6 +366,11 @@ _SECTIONS = [
            "fields scaled on every vehicle of bending_frequency_scales (a dispersion box's "
            "corner: e.g. {damping_ratio = 0.5, phi_tvc = 1.2, sigma_imu = 1.2}); with it a "
            "scale of 1 is allowed."),
+        _k("start", "string", "-", "none", "a controller file: a path relative to this file's "
+           "folder, or a bundled controller name; its gains and sections = [structure] "
+           "sections, covering the trajectory", "Warm start of every design point: the "
+           "controller's schedule evaluated at the design time (a retune from an earlier "
+           "design stays in its design family)."),
     )),
     Section("requirements.dispersions", "[dispersions]", "Dispersed vehicles in the same run: "
             "once the nominal loop is verified at every time, the samples of a dispersion file "

@@ -4,7 +4,9 @@ trajectory, add the worst time of each run of failing times, repeat.
 Design: :class:`gnc_slosh.tuning.designer.PointDesigner`, each point warm-started from its
 neighbours' designs.  Verification: :func:`gnc_slosh.tuning.verify`, on the grid of the
 trajectory times and ``verify_step`` first, then, where that holds, continuously between the
-samples (the verdict); where the continuous verification fails between two design points
+samples (the verdict); with ``[design] start`` every point is warm-started from that
+controller's schedule first (:mod:`gnc_slosh.tuning.start`); where the continuous
+verification fails between two design points
 that each hold (two design families), one is redesigned from the other's parameters
 (:func:`_join_families`).  With ``bending_frequency_scales`` the scaled-bending vehicles
 are verified on the grid once the nominal verification holds (:mod:`gnc_slosh.tuning.robust`);
@@ -32,6 +34,7 @@ from .deficits import deficit_text
 from .designer import PointDesigner, refinement_times, schedule_controller, snap
 from .dispersed import DispersedVerification, sample_model, verify_dispersed
 from .robust import BendingWorstCase, verify_bending
+from .start import start_schedule
 from .verification import Verification, verification_times, verify
 
 if TYPE_CHECKING:
@@ -286,6 +289,7 @@ def tune(vehicle: Vehicle, req: TuneRequirements, *, time_limit: float | None = 
                              f"must cover the trajectory [{t0:g}, {t1:g}] s (gains are "
                              "never extrapolated)")
     spec = None if req.dispersions is None else _load_spec(req)
+    start = start_schedule(req, vehicle)   # ([design] start: every point's first warm start)
     vt = verification_times(traj, opt.verify_step)
     designer = PointDesigner(vehicle, req)
     designs: dict[float, tuple] = {}
@@ -304,7 +308,8 @@ def tune(vehicle: Vehicle, req: TuneRequirements, *, time_limit: float | None = 
             # warm starts: the nearest other design, then the one on the other side of ``t``
             near = sorted((s for s in designs if s != t), key=lambda s: abs(s - t))
             other = [s for s in near[1:] if (s - t) * (near[0] - t) < 0][:1]
-            warm = [designs[s][0] for s in near[:1] + other] or None
+            warm = ([start.theta(t)] if start is not None else []) \
+                + [designs[s][0] for s in near[:1] + other] or None
             last = "" if not history else (
                 f"; {history[-1].failing} failing, {history[-1].binding} at "
                 f"{history[-1].binding_time:g} s")
