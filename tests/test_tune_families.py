@@ -173,3 +173,32 @@ def test_engine_joins_families_where_the_grid_fails_between_design_points(tmp_pa
     assert res.ok and res.stop is engine.StopReason.VERIFIED
     assert res.verification.continuous is not None and res.verification.ok.all()
     assert np.allclose(res.points[-1].theta, designs[10.0][0])
+
+
+def test_join_between_design_points_off_the_verification_grid():
+    """Design points the continuous verification added lie off the grid of the verification
+    times: the join checks the span of a point's neighbours at their own times too.  The tune
+    of issue 28 with a corner and a start controller stopped with an internal error here (a
+    span between two such points held no grid time, and the continuous verification got no
+    sample).  Here: the issue-28 designs at 10.0 and 10.25 s (two families) at six points 0.05 s
+    apart, the grid at 10.0 and 10.25 s only."""
+    from gnc_slosh.analysis.continuous import continuous_margins
+    from gnc_slosh.errors import InputError
+    from gnc_slosh.tuning import engine
+    from gnc_slosh.tuning.designer import schedule_controller
+    vehicle = load_vehicle(ISSUE28_VEHICLE)
+    req = load_requirements(bundled_path("expendable_requirements", "requirements"))
+    _, designs = _bundled_designs(req)
+    six = {t: designs[10.0 if t < 10.12 else 10.25] for t in (10.0, 10.05, 10.1, 10.15, 10.2,
+                                                               10.25)}
+    grid = np.array([10.0, 10.25])
+    v = verify(vehicle, schedule_controller(req, six), req, grid)
+    assert any(10.1 <= a and b <= 10.15 for a, b in v.failing_spans())
+    said: list = []
+    joined, v2 = engine._join_families(vehicle, req, _CopyDesigner(), six, v, grid,
+                                       said.append, deadline=np.inf)
+    assert "design families differ between t = 10.1 and 10.15 s: copy at 10.15 s from the " \
+           "design at 10.1 s" in said
+    assert v2.continuous is not None and v2.times[0] == 10.0 and v2.times[-1] == 10.25
+    with pytest.raises(InputError, match="continuous_margins.*times.*at least one"):
+        continuous_margins(vehicle, schedule_controller(req, six), np.array([]))

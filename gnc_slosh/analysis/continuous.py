@@ -57,6 +57,7 @@ from .. import conventions as cv
 from .._core._threads import stacked
 from .._core.linalg.delay import pade_matrices
 from .._core.pitch.interconnect import series_chain
+from ..errors import InputError
 from ._continuation import _greedy_min
 from .band_peaks import FREQ_RTOL, band_peaks_db
 from .loop import controller_loop, stacked_loop_margins
@@ -478,6 +479,9 @@ def continuous_margins(vehicle: Vehicle, ctrl: Controller, times: ArrayLike | No
     res = Resolution() if resolution is None else resolution
     t0 = np.unique(np.asarray(vehicle.trajectory.t if times is None else times,
                               float).ravel())
+    if t0.size == 0 or not np.isfinite(t0).all():
+        raise InputError("continuous_margins", "times", t0.tolist(),
+                         "needs at least one finite starting sample, s")
     t0 = np.union1d(t0, nodes(vehicle, ctrl, t0[0], t0[-1]))
     b = np.asarray(bands, float).reshape(-1, 2)
     first = _evaluate(vehicle, ctrl, t0, b, break_at, None, keep_response, res.gain_cap_db)

@@ -456,7 +456,10 @@ def _join_families(vehicle, req, designer, designs, v, vt, say, *, deadline):
                 trial[dst] = (designer.evaluate(dst, nb, designs[src][0]) if how == "copy" else
                               designer.design(dst, nb, [designs[src][0]], deadline=deadline))
                 span = list(nb) + [dst]
-                local = vt[(vt >= min(span) - 1e-9) & (vt <= max(span) + 1e-9)]
+                # (design points added by the continuous verification lie off the grid: the
+                # span's own points are samples too, so a span between grid times is checked)
+                local = np.union1d(vt[(vt >= min(span) - 1e-9) & (vt <= max(span) + 1e-9)],
+                                   span)
                 if verify(vehicle, schedule_controller(req, trial), req, local).ok.all():
                     designs, fixed_any, joined = trial, True, True
     if not fixed_any:
