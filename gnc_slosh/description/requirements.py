@@ -147,11 +147,14 @@ class DispersionOptions:
 class TuneStructure:
     """Controller structure: ``sections`` unit-DC-gain second-order sections after the PD
     (:func:`gnc_slosh.synthesis.schedule.attitude_block`), their largest frequency
-    ``omega_max`` (rad/s) and damping ratio ``zeta_max``."""
+    ``omega_max`` (rad/s), their largest and smallest damping ratio ``zeta_max`` and
+    ``zeta_min`` (a floor on the notch damping: a broad notch is robust to the frequency of
+    the mode it attenuates, a deep narrow one only at its own)."""
 
     sections: int = 2
     omega_max: float = 400.0
     zeta_max: float = 20.0
+    zeta_min: float = 1e-4
 
     def __post_init__(self):
         c = Check("TuneStructure")
@@ -159,7 +162,11 @@ class TuneStructure:
                    omega_max=c.number("omega_max", self.omega_max, positive=True,
                                       maximum=(1e6, "faster than any flight filter")),
                    zeta_max=c.number("zeta_max", self.zeta_max, positive=True,
-                                     maximum=(1e3, "not a usable section")))
+                                     maximum=(1e3, "not a usable section")),
+                   zeta_min=c.number("zeta_min", self.zeta_min, positive=True,
+                                     maximum=(1.0, "a floor on the notch damping")))
+        if not self.zeta_min < self.zeta_max:
+            c.fail("zeta_min", self.zeta_min, f"must be below zeta_max = {self.zeta_max:g}")
 
 
 def Hardware(actuator_omega: float, actuator_damping_ratio: float | None = None,

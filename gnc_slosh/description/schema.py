@@ -329,6 +329,9 @@ _SECTIONS = [
         _k("sections", _I, "-", "2", "0 to 3", "Number of second-order sections."),
         _k("omega_max", _N, "rad/s", "400", "> 0, <= 1e6", "Largest section frequency."),
         _k("zeta_max", _N, "-", "20", "> 0", "Largest section damping ratio."),
+        _k("zeta_min", _N, "-", "1e-4", "> 0, <= 1, < zeta_max", "Smallest section damping "
+           "ratio (zeros and poles): a floor on the notch damping, so that a notch stays "
+           "broad enough for the frequency uncertainty of the mode it attenuates."),
     )),
     Section("requirements.hardware", "[hardware]", "The servo and delay the controller is "
             "designed with (written to the controller file).", (

@@ -450,9 +450,9 @@ def scheduled_controller(times: ArrayLike, thetas: ArrayLike, *, servo: Servo | 
 
 
 def section_bounds(sections: int, omega_max: float = 400.0,
-                   zeta_max: float = 20.0) -> tuple[np.ndarray, np.ndarray]:
+                   zeta_max: float = 20.0, zeta_min: float = 1e-4) -> tuple[np.ndarray, np.ndarray]:
     r"""Parameter bounds of :func:`attitude_block`: implementable sections,
-    :math:`10^{-4} \le \zeta \le` ``zeta_max``, 0.05 rad/s :math:`\le \omega \le`
+    ``zeta_min`` :math:`\le \zeta \le` ``zeta_max``, 0.05 rad/s :math:`\le \omega \le`
     ``omega_max``; gains within :math:`e^{\pm 100}`.
 
     Parameters
@@ -463,12 +463,17 @@ def section_bounds(sections: int, omega_max: float = 400.0,
         Largest section frequency, rad/s.
     zeta_max : float
         Largest section damping ratio.
+    zeta_min : float
+        Smallest section damping ratio (numerator and denominator; default 1e-4: notches as
+        deep as a lightly damped mode; larger values keep notches broad, robust to the
+        frequency of the mode they attenuate).
 
     Returns
     -------
     lower, upper : ndarray, shape (2 + 4 sections,)
     """
-    lo = np.concatenate([[-100.0, -100.0]] + [np.log([0.05, 1e-4, 0.05, 1e-4])] * sections)
+    lo = np.concatenate([[-100.0, -100.0]]
+                        + [np.log([0.05, zeta_min, 0.05, zeta_min])] * sections)
     hi = np.concatenate([[100.0, 100.0]] + [np.log([omega_max, zeta_max] * 2)] * sections)
     return lo, hi
 
@@ -546,6 +551,7 @@ def design_point(models: list, theta0: np.ndarray, *, servo: Servo | None = None
                  max_iter: int = 300, sections: int = 2, omega_max: float = 400.0,
                  zeta_max: float = 20.0, pole_max: float = 800.0,
                  penalty: Callable | None = None, deadline: float | None = None,
+                 zeta_min: float = 1e-4,
                  actuator: LegacyServo | None = None,
                  delay: float | None = None) -> HinfStructResult:
     """One structured H-infinity design over ``models`` (a breakpoint and its neighbours).
@@ -568,6 +574,8 @@ def design_point(models: list, theta0: np.ndarray, *, servo: Servo | None = None
         Sections of :func:`attitude_block`.
     omega_max, zeta_max, pole_max : float
         As in :func:`design_schedule`.
+    zeta_min : float
+        Smallest section damping ratio (:func:`section_bounds`).
     penalty : callable, optional
         Extra constraints, ``penalty(theta) -> (value, gradient)`` (e.g.
         :class:`gnc_slosh.synthesis.loopshape.LoopConstraints`), passed to
@@ -585,7 +593,7 @@ def design_point(models: list, theta0: np.ndarray, *, servo: Servo | None = None
     """
     servo = servo_argument("design_point", servo, actuator, delay)
     blk = attitude_block(sections)
-    lo, hi = section_bounds(sections, omega_max, zeta_max)
+    lo, hi = section_bounds(sections, omega_max, zeta_max, zeta_min)
     plants = [attitude_design_plant(m, servo=servo, disk_alpha=disk_alpha, W_S=W_S, W_T=W_T)
               for m in models]
     r: HinfStructResult = hinfstruct(plants, blk, nmeas=2, ncon=1, starts=starts, seed=seed,

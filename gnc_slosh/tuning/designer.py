@@ -189,7 +189,8 @@ class PointDesigner:
         self._robust = robust
         kw = dict(servo=req.hardware, disk_alpha=self.disk_alpha,
                   W_T=self.W_T, max_iter=opt.max_iter, sections=self.sections,
-                  omega_max=req.structure.omega_max, zeta_max=req.structure.zeta_max)
+                  omega_max=req.structure.omega_max, zeta_max=req.structure.zeta_max,
+                  zeta_min=req.structure.zeta_min)
         return models, lc, kw
 
     def _design(self, t, neighbours, theta0, extra):
@@ -235,7 +236,8 @@ class PointDesigner:
         lowest = min(a for a, _ in bands)
         return [initial_notched(model, bands, omega_n=f * opt.omega_n,
                                 omega_lowpass=g * lowest, sections=self.sections,
-                                omega_max=self.req.structure.omega_max)
+                                omega_max=self.req.structure.omega_max,
+                                zeta_notch=max(1e-3, self.req.structure.zeta_min))
                 for f in (0.5, 0.8, 1.2) for g in (0.5, 0.9)]
 
     def _phase1_warm(self, lc, models, warm, cold):
@@ -258,7 +260,8 @@ class PointDesigner:
         req = self.req
         plants = [attitude_design_plant(m, servo=req.hardware)
                   for m in list(models) + self._robust]
-        bounds = section_bounds(self.sections, req.structure.omega_max, req.structure.zeta_max)
+        bounds = section_bounds(self.sections, req.structure.omega_max, req.structure.zeta_max,
+                                req.structure.zeta_min)
         return minimise_violation(lc, plants, starts, bounds=bounds, deadline=self.deadline)
 
     def _late(self):

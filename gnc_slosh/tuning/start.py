@@ -123,5 +123,6 @@ def start_schedule(req: TuneRequirements, vehicle: Vehicle) -> StartSchedule | N
         raise InputError(req.source, field, where,
                          f"the start controller's schedule [{t0:g}, {t1:g}] s does not cover "
                          f"the trajectory [{traj[0]:g}, {traj[-1]:g}] s")
-    bounds = section_bounds(n, req.structure.omega_max, req.structure.zeta_max)
+    bounds = section_bounds(n, req.structure.omega_max, req.structure.zeta_max,
+                            req.structure.zeta_min)
     return StartSchedule(ctrl, bounds)
