@@ -1,4 +1,5 @@
-"""``[design] start``: a retune warm-started from an existing controller's schedule.
+"""``[design] start``: a retune warm-started from an existing controller's schedule, and
+``[structure] zeta_min``, the floor on the section damping ratios.
 
 * the requirements file names the controller (a path next to it, or a bundled name), and bad
   values name the file, the field and the value;
@@ -124,3 +125,33 @@ def test_every_design_point_starts_from_the_start_schedule(tmp_path, monkeypatch
     for t, warm in seen.items():
         assert np.array_equal(warm[0], s.theta(t))
     assert len(seen[0.0]) == 1 and len(seen[70.0]) == 2   # (then the neighbours' designs)
+
+
+def test_zeta_min_floors_the_sections_and_the_start(tmp_path, expendable):
+    """``[structure] zeta_min``: the section bounds of the design start there, and a start
+    controller's deeper notch (the bundled one's numerator damping is about 1.5e-4 at 3 s) is
+    raised to it."""
+    from gnc_slosh.synthesis.schedule import section_bounds
+    lo, hi = section_bounds(2, 400.0, 20.0, 0.05)
+    assert np.allclose(np.exp(lo[[3, 5, 7, 9]]), 0.05) and np.allclose(np.exp(hi[[3, 5]]), 20)
+    assert np.allclose(np.exp(section_bounds(2)[0][[3, 5]]), 1e-4)
+    text = REQ.read_text().replace("sections = 2\n", "sections = 2\nzeta_min = 0.05\n")
+    text = text.replace("[design]\n", '[design]\nstart = "expendable_tuned_controller"\n')
+    (tmp_path / "req.toml").write_text(text)
+    req = load_requirements(tmp_path / "req.toml")
+    assert req.structure.zeta_min == 0.05
+    ctrl = load_controller(req.design.start)
+    assert ctrl.filters[0].at(3.0)[1] < 1e-3
+    th = start_schedule(req, expendable).theta(3.0)
+    assert np.isclose(np.exp(th[3]), 0.05) and np.all(np.exp(th[[3, 5, 7, 9]]) >= 0.05 - 1e-12)
+
+
+@pytest.mark.parametrize("value, words", [("0", "must be positive"), ("2.0", "must be <= 1"),
+                                          ("nan", "")])
+def test_bad_zeta_min_names_file_field_and_value(tmp_path, value, words):
+    text = REQ.read_text().replace("sections = 2\n", f"sections = 2\nzeta_min = {value}\n")
+    (tmp_path / "req.toml").write_text(text)
+    with pytest.raises(InputError) as e:
+        load_requirements(tmp_path / "req.toml")
+    assert "req.toml" in str(e.value) and "structure.zeta_min" in str(e.value)
+    assert words in str(e.value)
