@@ -8,7 +8,8 @@
   frequencies and damping ratios interpolated linearly, checked with ``np.interp`` on the
   controller file's columns);
 * a controller that the tuned structure cannot represent is refused before any design;
-* the engine gives every design point the start schedule at its time as the first warm start.
+* the engine keeps the start schedule at a design time where it meets that point's hard
+  constraints, and otherwise gives it to the design as the first warm start.
 """
 
 import dataclasses
@@ -103,9 +104,13 @@ def test_start_outside_the_structure_is_refused(tmp_path, expendable):
         start_schedule(req, expendable)
 
 
-def test_every_design_point_starts_from_the_start_schedule(tmp_path, monkeypatch, expendable):
-    """A stand-in designer records the warm starts of its first call at each time (later calls
-    are the engine's repairs) and returns the first warm start."""
+@pytest.mark.parametrize("holds", [False, True])
+def test_every_design_point_starts_from_the_start_schedule(tmp_path, monkeypatch, expendable,
+                                                           holds):
+    """Stand-ins for the point designer: ``evaluate`` says whether the start's parameters meet
+    the point's hard constraints, ``design`` records the warm starts of its first call at each
+    time (later calls are the engine's repairs) and returns the first.  Where the start holds
+    it is kept without a design; where it does not, it is the first warm start."""
     from gnc_slosh.tuning import engine
     from gnc_slosh.tuning.designer import PointDesigner
     req = load_requirements(_req(tmp_path, 'start = "expendable_tuned_controller"'))
@@ -119,8 +124,20 @@ def test_every_design_point_starts_from_the_start_schedule(tmp_path, monkeypatch
         seen.setdefault(t, [np.array(w) for w in warm])
         return np.array(warm[0]), 0.0, -1.0
 
+    def evaluate(self, t, nb, theta):
+        return np.array(theta), 0.0, -1.0 if holds else 1.0
+
     monkeypatch.setattr(PointDesigner, "design", design)
-    engine.tune(expendable, req)
+    monkeypatch.setattr(PointDesigner, "evaluate", evaluate)
+    said: list = []
+    engine.tune(expendable, req, progress=said.append)
+    if holds:   # (no new design; the three start points then fail between them, and the
+        # engine's repairs, not checked here, follow)
+        for k, t in enumerate((0, 70, 140)):
+            assert any(m.startswith(f"design point {k + 1} at t = {t} s: the start holds")
+                       for m in said)
+            assert not any(m.startswith(f"design point {k + 1} at t = {t} s (") for m in said)
+        return
     assert sorted(seen) == [0.0, 70.0, 140.0]
     for t, warm in seen.items():
         assert np.array_equal(warm[0], s.theta(t))

@@ -169,11 +169,15 @@ class PointDesigner:
         -------
         tuple
             ``(theta, gamma, violation)`` of the design objective and the hard constraints
-            of :meth:`design` at ``t``.
+            of :meth:`design` at ``t`` (the violation on the design grid, refined between its
+            points where it holds there).
         """
         models, lc, kw = self._problem(t, neighbours, ())
         theta = np.array(theta, float)
-        return theta, self._gamma(models, theta, kw), lc.worst(theta)
+        worst = lc.worst(theta)
+        if worst <= 0 and lc.refine(theta):   # (and between the grid points)
+            worst = lc.worst(theta)
+        return theta, self._gamma(models, theta, kw), worst
 
     def _problem(self, t, neighbours, extra):
         """Design models, hard constraints and synthesis options of the point at ``t``."""

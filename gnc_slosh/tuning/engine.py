@@ -4,8 +4,9 @@ trajectory, add the worst time of each run of failing times, repeat.
 Design: :class:`gnc_slosh.tuning.designer.PointDesigner`, each point warm-started from its
 neighbours' designs.  Verification: :func:`gnc_slosh.tuning.verify`, on the grid of the
 trajectory times and ``verify_step`` first, then, where that holds, continuously between the
-samples (the verdict); with ``[design] start`` every point is warm-started from that
-controller's schedule first (:mod:`gnc_slosh.tuning.start`); where the continuous
+samples (the verdict); with ``[design] start`` a new design point keeps that controller's
+parameters at its time where they meet the point's hard constraints, and is otherwise
+warm-started from them first (:mod:`gnc_slosh.tuning.start`); where the continuous
 verification fails between two design points
 that each hold (two design families), one is redesigned from the other's parameters
 (:func:`_join_families`).  With ``bending_frequency_scales`` the scaled-bending vehicles
@@ -320,6 +321,13 @@ def tune(vehicle: Vehicle, req: TuneRequirements, *, time_limit: float | None = 
                 if again[2] < designs[t][2]:
                     designs[t] = again
                 continue
+            if start is not None:   # (a retune: where the start already holds, keep it)
+                kept = designer.evaluate(t, nb, start.theta(t))
+                if kept[2] <= 0:
+                    say(f"design point {len(designs) + 1} at t = {t:g} s: the start holds "
+                        f"({clock()}{last})")
+                    designs[t] = kept
+                    continue
             say(f"design point {len(designs) + 1} at t = {t:g} s ({clock()}{last})")
             designs[t] = designer.design(t, nb, warm, deadline=deadline)
         pending = []
