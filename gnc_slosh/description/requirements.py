@@ -229,6 +229,10 @@ class DesignOptions(ArrayEq):
         Scales of other bending fields (``BENDING_CORNER_FIELDS``: damping ratio, mode
         deflections and slopes, generalised mass) applied to every scaled vehicle: the
         corner of a dispersion box the robust design covers (empty: none), -.
+    robust_bands : bool
+        The scaled vehicles must meet the gain-stabilised bands (and the crossover range) as
+        well as the margins (True), or the margins only (False: there the bending mode may
+        be phase-stabilised, which is what the dispersed margin verdicts require).
     start : pathlib.Path or None
         A controller file whose schedule, evaluated at each design time, is the first warm
         start of that design point (a retune from a flown or earlier design: every point
@@ -248,10 +252,14 @@ class DesignOptions(ArrayEq):
     verify_step: float = 0.0
     bending_frequency_scales: tuple = ()
     bending_corner: FrozenDict = field(default_factory=FrozenDict)
+    robust_bands: bool = True
     start: Path | None = None
 
     def __post_init__(self):
         c = Check("DesignOptions")
+        if not isinstance(self.robust_bands, (bool, np.bool_)):
+            c.fail("robust_bands", self.robust_bands, "must be true or false")
+        set_fields(self, robust_bands=bool(self.robust_bands))
         if self.start is not None:
             if not isinstance(self.start, (str, Path)) or not str(self.start):
                 c.fail("start", self.start, "must be a controller file (a path or a bundled "

@@ -369,6 +369,10 @@ _SECTIONS = [
            "fields scaled on every vehicle of bending_frequency_scales (a dispersion box's "
            "corner: e.g. {damping_ratio = 0.5, phi_tvc = 1.2, sigma_imu = 1.2}); with it a "
            "scale of 1 is allowed."),
+        _k("robust_bands", "boolean", "-", "true", "true or false", "Whether the vehicles of "
+           "bending_frequency_scales must meet the [[gain_stabilisation]] bands and the "
+           "[crossover] range too (true), or the margins only (false: the scaled bending mode "
+           "may be phase-stabilised, as the margin verdicts of gnc-slosh dispersions allow)."),
         _k("start", "string", "-", "none", "a controller file: a path relative to this file's "
            "folder, or a bundled controller name; its gains and sections = [structure] "
            "sections, covering the trajectory", "Warm start of every design point: the "

@@ -164,6 +164,9 @@ class LoopConstraints:
         Crossover range, rad/s.
     weight : float
         Penalty factor :math:`\\mu`.
+    band_models : int, optional
+        The gain-stabilised bands and the crossover range hold on the first ``band_models``
+        models only (default: all); the Nichols region holds on every model.
     omega : array_like, optional
         Frequency grid, rad/s (default :func:`design_grid` of the models and bands).
     actuator, delay : optional
@@ -173,7 +176,7 @@ class LoopConstraints:
     def __init__(self, models: list, block: Block, *, servo: Servo | None = None,
                  region: NicholsRegion | None = NicholsRegion(), gain_bands: tuple = (),
                  crossover: tuple[float, float] | None = None, weight: float = 10.0,
-                 omega: np.ndarray | None = None,
+                 band_models: int | None = None, omega: np.ndarray | None = None,
                  actuator: tuple[float | None, float | None] | None = None,
                  delay: float | None = None) -> None:
         servo = servo_argument("LoopConstraints", servo, actuator, delay)
@@ -183,6 +186,12 @@ class LoopConstraints:
         if not (np.isfinite(weight) and weight > 0):
             raise InputError("LoopConstraints", "weight", weight, "must be > 0")
         self.block, self.region, self.weight = block, region, float(weight)
+        n_b = len(models) if band_models is None else band_models
+        if isinstance(n_b, bool) or not isinstance(n_b, (int, np.integer)) \
+                or not 0 <= n_b <= len(models):
+            raise InputError("LoopConstraints", "band_models", band_models,
+                             f"must be an integer in [0, {len(models)}] (the number of models)")
+        self._n_band = int(n_b)
         self.gain_bands = tuple((float(a), float(b), float(g)) for a, b, g in gain_bands)
         self._delay_region = bool(region is not None and region.delay_margin > 0)
         self.crossover = crossover
@@ -373,11 +382,12 @@ class LoopConstraints:
                     da2 = -np.sign(g)[None] * dg / _GM_SCALE
                     db2 = np.where(lag <= lead, -dphi, dphi) / _PM_SCALE
                     ds.append(np.where(a2 <= b2, da2, db2).reshape(dL.shape[0], -1))
+        nb = self._n_band
         for kind, mask, level in self._masks:
             sign = -1.0 if kind == "above" else 1.0
-            vs.append((sign * (g[:, mask] - level) / _GM_SCALE).ravel())
+            vs.append((sign * (g[:nb, mask] - level) / _GM_SCALE).ravel())
             if derivative:
-                ds.append((sign * dg[:, :, mask] / _GM_SCALE).reshape(dL.shape[0], -1))
+                ds.append((sign * dg[:, :nb, mask] / _GM_SCALE).reshape(dL.shape[0], -1))
         v = np.concatenate(vs) if vs else np.zeros(0)
         v = np.where(np.isnan(v), np.inf, v)
         if not derivative:
@@ -409,11 +419,13 @@ class LoopConstraints:
         for _ in range((self.region is not None) + self._delay_region):
             out = np.maximum(out, np.max(v[k:k + n_m * n_w].reshape(n_m, n_w), axis=0))
             k += n_m * n_w
+        nb = self._n_band
         for _, mask, _ in self._masks:
             n = int(mask.sum())
-            part = v[k:k + n_m * n].reshape(n_m, n)
-            out[mask] = np.maximum(out[mask], np.max(part, axis=0))
-            k += n_m * n
+            if nb and n:
+                part = v[k:k + nb * n].reshape(nb, n)
+                out[mask] = np.maximum(out[mask], np.max(part, axis=0))
+            k += nb * n
         return out
 
     def worst(self, theta: np.ndarray) -> float:

@@ -189,7 +189,8 @@ class PointDesigner:
         robust = [m for v in self.scaled for m in self.models(times, v)]
         lc = LoopConstraints(models + robust, self.block, servo=req.hardware,
                              region=self.region, gain_bands=tuple(self.bands),
-                             crossover=req.crossover, weight=10.0)
+                             crossover=req.crossover, weight=10.0,
+                             band_models=None if opt.robust_bands else len(models))
         self._robust = robust
         kw = dict(servo=req.hardware, disk_alpha=self.disk_alpha,
                   W_T=self.W_T, max_iter=opt.max_iter, sections=self.sections,

@@ -212,11 +212,15 @@ def verify_bending(vehicle: Vehicle, ctrl: Controller, req: TuneRequirements,
     -----
     Each scaled vehicle by :func:`gnc_slosh.tuning.verify` with ``continuous=False``: the
     margins engine at the given times (exact delay), the band peaks refined in frequency; its
-    cost is that of one grid verification per scale.
+    cost is that of one grid verification per scale.  With ``[design] robust_bands =
+    false`` the scaled vehicles are checked on the margins only (no bands, no crossover
+    range).
     """
     pairs = scaled_vehicles(vehicle, req)
     if not pairs:
         return None
+    if not req.design.robust_bands:   # the margins only on the scaled vehicles
+        req = dataclasses.replace(req, gain_bands=(), crossover=None)
     return BendingWorstCase(scales=tuple(s for s, _ in pairs),
                             verifications=tuple(verify(v, ctrl, req, times, continuous=False)
                                                 for _, v in pairs))
