@@ -1,0 +1,115 @@
+"""``[design] robust_bands = false``: the scaled-bending vehicles held to the margins only.
+
+At a dispersion box's corner (the bending mode less damped and more strongly coupled) the
+gain-stabilised band limit of the nominal mode need not hold: what the Monte Carlo verdicts
+of ``gnc-slosh dispersions`` require there are the margins (the mode may be phase-stabilised).
+Checked against independent constructions: the constraints split into two
+:class:`~gnc_slosh.synthesis.loopshape.LoopConstraints` (bands on the nominal models, the
+Nichols region alone on the scaled ones), and the scaled vehicles' verification against
+:func:`gnc_slosh.tuning.verify` with requirements that carry no band.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+
+import numpy as np
+import pytest
+
+from gnc_slosh.description.bundled import bundled_path
+from gnc_slosh.description.controller import load_controller
+from gnc_slosh.description.requirements import DesignOptions, requirements_from_dict
+from gnc_slosh.errors import InputError
+from gnc_slosh.synthesis.loopshape import LoopConstraints
+from gnc_slosh.tuning import verify
+from gnc_slosh.tuning.robust import scaled_vehicles, verify_bending
+
+CORNER = {"damping_ratio": 0.5, "phi_tvc": 1.2, "sigma_imu": 1.2}
+
+
+def _bundled_requirements():
+    with open(bundled_path("expendable_requirements", "requirements"), "rb") as f:
+        return tomllib.load(f)
+
+
+def test_robust_bands_is_read_and_bad_values_are_named():
+    data = _bundled_requirements()
+    assert requirements_from_dict(data, "r.toml").design.robust_bands is True   # the default
+    data["design"]["robust_bands"] = False
+    assert requirements_from_dict(data, "r.toml").design.robust_bands is False
+    for bad in ("no", 0, 1.0):
+        data["design"]["robust_bands"] = bad
+        with pytest.raises(InputError, match=r"r\.toml.*design\.robust_bands.*true or false"):
+            requirements_from_dict(data, "r.toml")
+    with pytest.raises(InputError, match="robust_bands"):
+        DesignOptions(robust_bands="yes")
+
+
+def _slice(tmp_path):
+    from test_tune_families import SLICE, _bundled_designs, _slice_files
+
+    from gnc_slosh.tuning.designer import PointDesigner
+    vehicle, req = _slice_files(tmp_path)
+    req = dataclasses.replace(req, design=dataclasses.replace(
+        req.design, bending_frequency_scales=(0.85, 1.0, 1.15), bending_corner=CORNER,
+        robust_bands=False))
+    _, designs = _bundled_designs(req)
+    return vehicle, req, PointDesigner(vehicle, req), designs, SLICE
+
+
+def test_bands_hold_on_the_leading_models_only(tmp_path):
+    """``band_models = n``: the violations are those of the bands on the first n models and
+    of the Nichols region on all of them, i.e. the larger of two separate constraint sets
+    (pointwise and worst), and the designer builds exactly that with ``robust_bands = false``.
+    The issue-28 design at 10.0 s: at the corner the band is broken by more than the margins
+    are, so dropping the band there changes the verdict."""
+    vehicle, req, des, designs, _ = _slice(tmp_path)
+    theta = designs[10.0][0]
+    times = [9.75, 10.0, 10.25]
+    nominal = des.models(times)
+    scaled = [m for v in des.scaled for m in des.models(times, v)]
+    kw = dict(servo=req.hardware, region=des.region)
+    bands = tuple(des.bands)
+    split = LoopConstraints(nominal + scaled, des.block, gain_bands=bands,
+                            band_models=len(nominal), **kw)
+    a = LoopConstraints(nominal, des.block, gain_bands=bands, **kw).at(split.omega)
+    b = LoopConstraints(scaled, des.block, **kw).at(split.omega)
+    assert np.array_equal(split.pointwise(theta), np.maximum(a.pointwise(theta),
+                                                             b.pointwise(theta)))
+    assert split.worst(theta) == max(a.worst(theta), b.worst(theta))
+    every = LoopConstraints(nominal + scaled, des.block, gain_bands=bands, **kw).at(split.omega)
+    assert every.worst(theta) > split.worst(theta)
+    # the penalty's gradient is that of the binding constraint of the split set
+    f, g = split(theta)
+    assert f == pytest.approx(split.weight * max(split.worst(theta), 0.0), rel=1e-12)
+    # the designer's problem is the split one
+    _, lc, _ = des._problem(10.0, [9.75, 10.25], ())
+    assert lc._n_band == len(nominal) and len(lc._plants) == len(nominal) + len(scaled)
+
+
+@pytest.mark.parametrize("bad", [-1, 99, 1.5, True])
+def test_bad_band_models_are_refused(tmp_path, bad):
+    _, req, des, _, _ = _slice(tmp_path)
+    with pytest.raises(InputError, match="band_models"):
+        LoopConstraints(des.models([10.0]), des.block, servo=req.hardware,
+                        band_models=bad)
+
+
+def test_scaled_vehicles_are_verified_on_the_margins_only(tmp_path):
+    """``verify_bending`` with ``robust_bands = false`` equals ``verify`` of each scaled
+    vehicle with requirements that have no band (same deficits, no band key), and with
+    ``robust_bands = true`` it checks the band too."""
+    vehicle, req, _, _, times = _slice(tmp_path)
+    ctrl = load_controller(bundled_path("expendable_tuned_controller", "controller"))
+    bw = verify_bending(vehicle, ctrl, req, times)
+    bare = dataclasses.replace(req, gain_bands=())
+    for (s, v), got in zip(scaled_vehicles(vehicle, req), bw.verifications):
+        want = verify(v, ctrl, bare, times, continuous=False)
+        assert set(got.deficits) == set(want.deficits)
+        assert not any(k.startswith("gain_band") for k in got.deficits)
+        for k in want.deficits:
+            np.testing.assert_array_equal(got.deficits[k], want.deficits[k])
+    full = dataclasses.replace(req, design=dataclasses.replace(req.design, robust_bands=True))
+    bw_full = verify_bending(vehicle, ctrl, full, times)
+    assert all("gain_band:bending_1_and_above" in v.deficits for v in bw_full.verifications)
