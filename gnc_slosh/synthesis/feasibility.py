@@ -276,11 +276,13 @@ def minimise_violation(constraints: LoopConstraints, plants: Sequence[control.St
             if late():
                 break
             def fun(x, beta=beta):
-                v, dv = constraints.violations(x, derivative=True)
+                sets = [constraints]
+                vs = [constraints.violations(x)[0]]
                 at = resonant(x)
                 if at is not None and at.omega.size:
-                    v2, dv2 = at.violations(x, derivative=True)
-                    v, dv = np.concatenate([v, v2]), np.concatenate([dv, dv2], axis=1)
+                    sets.append(at)
+                    vs.append(at.violations(x)[0])
+                v = np.concatenate(vs)
                 if v.size == 0:
                     return 0.0, np.zeros(x.size)
                 finite = np.isfinite(v)
@@ -288,7 +290,10 @@ def minimise_violation(constraints: LoopConstraints, plants: Sequence[control.St
                 m = float(v.max())
                 e = np.exp(beta * (v - m))
                 val = m + np.log(e.sum()) / beta
-                grad = np.where(finite[None], np.nan_to_num(np.real(dv)), 0.0) @ e / e.sum()
+                # the gradient of the smooth maximum: the violations' gradients weighted by
+                # the softmax (non-finite ones excluded), by the reverse-mode chain rule
+                wts = np.split(np.where(finite, e, 0.0) / e.sum(), [vs[0].size])
+                grad = sum(c.weighted_gradient(x, wi) for c, wi in zip(sets, wts))
                 if at is None:
                     return _REJECT, grad
                 return val, grad

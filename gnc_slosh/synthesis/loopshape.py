@@ -309,13 +309,15 @@ class LoopConstraints:
             return K[:, 0, :], None
         dA, dB, dC, dD = self.block.jacobian(theta)
         if nk:
-            CR = Ck @ R                                                   # (n_w, 1, nk)
-            dK = (np.einsum("pij,wjk->pwik", dC, RB)
-                  + np.einsum("wij,pjk,wkl->pwil", CR, dA, RB)
-                  + np.einsum("wij,pjk->pwik", CR, dB) + dD[:, None])
+            # dK = dC R B + C R dA R B + C R dB + dD (n_u = 1: C R is a row per frequency);
+            # batched matrix products, not a three-operand einsum (which loops naively)
+            CR = (Ck @ R)[:, 0, :]                                        # (n_w, nk)
+            T = np.matmul(CR[None], dA) + dC[:, 0, None, :]              # (p, n_w, nk)
+            dK = (sum(T[..., k, None] * RB[None, :, k, :] for k in range(nk))  # (p, n_w, n_y)
+                  + np.matmul(CR[None], dB) + dD[:, None, 0, :])
         else:
-            dK = np.broadcast_to(dD[:, None], (dD.shape[0], s.size) + dD.shape[1:])
-        return K[:, 0, :], dK[:, :, 0, :]
+            dK = np.broadcast_to(dD[:, None, 0, :], (dD.shape[0], s.size, dD.shape[2]))
+        return K[:, 0, :], dK
 
     def loop(self, theta: np.ndarray, derivative: bool = False) -> tuple:
         """The loop of every model on the grid.
@@ -334,10 +336,53 @@ class LoopConstraints:
             :math:`\\partial L/\\partial\\theta` (with ``derivative``).
         """
         K, dK = self._K(np.asarray(theta, float), derivative)
-        L = np.einsum("wj,mjw->mw", K, self._G)
+        G = self._G                                                       # (m, n_y, n_w)
+        L = sum(K[None, :, j] * G[:, j] for j in range(G.shape[1]))
         if not derivative:
             return L, None
-        return L, np.einsum("pwj,mjw->pmw", dK, self._G)
+        return L, sum(dK[:, None, :, j] * G[None, :, j] for j in range(G.shape[1]))
+
+    def _terms(self, L: np.ndarray) -> list:
+        r"""The violations on the loop ``L`` (n_models, n_w), by constraint kind.
+
+        Each term is ``(v, c_g, c_phi, cols)``: violations ``v`` of shape (n_rows, n_cols)
+        over the first n_rows models and the grid columns ``cols`` (a slice or a mask), and
+        their sensitivities to the gain in dB and to the phase,
+        :math:`\partial v = c_g\,\partial g + c_\varphi\,\partial\varphi` (the active
+        branch of each minimum).
+        """
+        with np.errstate(divide="ignore", invalid="ignore"):
+            g = _DB * np.log(np.abs(L))
+            phi = np.angle(-L)
+        out = []
+        every = slice(None)
+        if self.region is not None:
+            gu, gl = self.region.gain_margin_upper_db, self.region.gain_margin_lower_db
+            pm = np.radians(self.region.phase_margin_deg)
+            up, lo = (gu - g) / _GM_SCALE, (g + gl) / _GM_SCALE
+            a = np.minimum(up, lo)
+            b = (pm - np.abs(phi)) / _PM_SCALE
+            on_gain = a <= b
+            out.append((np.minimum(a, b),
+                        np.where(on_gain, np.where(up <= lo, -1.0, 1.0) / _GM_SCALE, 0.0),
+                        np.where(on_gain, 0.0, -np.sign(phi) / _PM_SCALE), every))
+            if self._delay_region:
+                # the lag-side band [0, h(omega)) near |L| = 1 (module docstring)
+                h = self._lag_half_width(pm)[None]
+                a2 = (_DELAY_GAIN_DB - np.abs(g)) / _GM_SCALE
+                lag, lead = h - phi, phi
+                b2 = np.minimum(lag, lead) / _PM_SCALE
+                on_gain = a2 <= b2
+                out.append((np.minimum(a2, b2),
+                            np.where(on_gain, -np.sign(g) / _GM_SCALE, 0.0),
+                            np.where(on_gain, 0.0, np.where(lag <= lead, -1.0, 1.0)
+                                     / _PM_SCALE), every))
+        nb = self._n_band
+        for kind, mask, level in self._masks:
+            sign = -1.0 if kind == "above" else 1.0
+            v = sign * (g[:nb, mask] - level) / _GM_SCALE
+            out.append((v, np.full(v.shape, sign / _GM_SCALE), np.zeros(v.shape), mask))
+        return out
 
     def violations(self, theta: np.ndarray, derivative: bool = False) -> tuple:
         """Every normalised violation :math:`v_i` (> 0: violated).
@@ -353,46 +398,72 @@ class LoopConstraints:
         dv : ndarray, shape (n_params, n_i), or None
         """
         L, dL = self.loop(theta, derivative)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            g = _DB * np.log(np.abs(L))
-            phi = np.angle(-L)
-            if derivative:
-                r = dL / L[None]
-                dg, dphi = _DB * r.real, r.imag
-        vs, ds = [], []
-        if self.region is not None:
-            gu, gl = self.region.gain_margin_upper_db, self.region.gain_margin_lower_db
-            pm = np.radians(self.region.phase_margin_deg)
-            up, lo = (gu - g) / _GM_SCALE, (g + gl) / _GM_SCALE
-            a = np.minimum(up, lo)
-            b = (pm - np.abs(phi)) / _PM_SCALE
-            vs.append(np.minimum(a, b).ravel())
-            if derivative:
-                da = np.where(up <= lo, -dg, dg) / _GM_SCALE
-                db = -np.sign(phi)[None] * dphi / _PM_SCALE
-                ds.append(np.where(a <= b, da, db).reshape(dL.shape[0], -1))
-            if self._delay_region:
-                # the lag-side band [0, h(omega)) near |L| = 1 (module docstring)
-                h = self._lag_half_width(pm)[None]
-                a2 = (_DELAY_GAIN_DB - np.abs(g)) / _GM_SCALE
-                lag, lead = h - phi, phi
-                b2 = np.minimum(lag, lead) / _PM_SCALE
-                vs.append(np.minimum(a2, b2).ravel())
-                if derivative:
-                    da2 = -np.sign(g)[None] * dg / _GM_SCALE
-                    db2 = np.where(lag <= lead, -dphi, dphi) / _PM_SCALE
-                    ds.append(np.where(a2 <= b2, da2, db2).reshape(dL.shape[0], -1))
-        nb = self._n_band
-        for kind, mask, level in self._masks:
-            sign = -1.0 if kind == "above" else 1.0
-            vs.append((sign * (g[:nb, mask] - level) / _GM_SCALE).ravel())
-            if derivative:
-                ds.append((sign * dg[:, :nb, mask] / _GM_SCALE).reshape(dL.shape[0], -1))
-        v = np.concatenate(vs) if vs else np.zeros(0)
+        terms = self._terms(L)
+        v = np.concatenate([t[0].ravel() for t in terms]) if terms else np.zeros(0)
         v = np.where(np.isnan(v), np.inf, v)
         if not derivative:
             return v, None
-        return v, (np.concatenate(ds, axis=1) if ds else np.zeros((dL.shape[0], 0)))
+        if not terms:
+            return v, np.zeros((dL.shape[0], 0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = dL / L[None]
+            dg, dphi = _DB * r.real, r.imag
+        ds = [(cg[None] * dg[:, :cg.shape[0], cols] + cp[None] * dphi[:, :cg.shape[0], cols])
+              .reshape(dL.shape[0], -1) for _, cg, cp, cols in terms]
+        return v, np.concatenate(ds, axis=1)
+
+    def weighted_gradient(self, theta: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        r"""The weighted sum of the violations' gradients, :math:`\sum_i w_i \nabla v_i`,
+        without forming them.
+
+        Parameters
+        ----------
+        theta : ndarray
+            Block parameters.
+        weights : ndarray, shape (n_i,)
+            One per violation of :meth:`violations` (0 where a violation is not finite).
+
+        Returns
+        -------
+        ndarray, shape (n_params,)
+
+        Notes
+        -----
+        With :math:`\partial v_i = c_{g,i}\,\partial g + c_{\varphi,i}\,\partial\varphi`,
+        :math:`g = 20\log_{10}|L|`, :math:`\varphi = \arg(-L)`, so
+        :math:`\partial g = (20/\ln 10)\,\mathrm{Re}(\partial L/L)` and
+        :math:`\partial\varphi = \mathrm{Im}(\partial L/L)`, and
+        :math:`L_m = K P_m`:
+        :math:`\sum_i w_i \nabla v_i = \mathrm{Re}\sum_{\omega, j} \partial K_j(\omega)
+        \sum_m G_{m j}(\omega)\,W_m(\omega)` with
+        :math:`W = (20/\ln 10)\,\bar c_g/L - j\,\bar c_\varphi/L`, the weighted
+        sensitivities summed per model and frequency (the reverse mode of the chain rule of
+        :meth:`violations`).
+        """
+        theta = np.asarray(theta, float)
+        w = np.asarray(weights, float).ravel()
+        K, dK = self._K(theta, True)
+        G = self._G
+        L = sum(K[None, :, j] * G[:, j] for j in range(G.shape[1]))
+        Cg = np.zeros(L.shape)
+        Cp = np.zeros(L.shape)
+        terms = self._terms(L)
+        if sum(t[0].size for t in terms) != w.size:
+            raise InputError("LoopConstraints.weighted_gradient", "weights", w.size,
+                             f"must have one weight per violation "
+                             f"({sum(t[0].size for t in terms)})")
+        k = 0
+        for v, cg, cp, cols in terms:
+            n = v.size
+            wt = w[k:k + n].reshape(v.shape)
+            k += n
+            rows = slice(0, v.shape[0])
+            Cg[rows, cols] += wt * cg
+            Cp[rows, cols] += wt * cp
+        with np.errstate(divide="ignore", invalid="ignore"):
+            W = np.where((Cg != 0) | (Cp != 0), (_DB * Cg - 1j * Cp) / L, 0.0)
+        H = np.einsum("mjw,mw->jw", G, W)
+        return np.nan_to_num(np.real(np.einsum("pwj,jw->p", dK, H)))
 
     def _lag_half_width(self, pm: float) -> np.ndarray:
         r"""Lag-side phase half-width of the region on the grid, rad, shape (n_w,):
@@ -444,9 +515,39 @@ class LoopConstraints:
         v, _ = self.violations(theta)
         return float(np.max(v)) if v.size else -np.inf
 
+    def _grid_index_of(self, i: int) -> int:
+        """The grid index of the frequency of violation ``i`` (the layout of
+        :meth:`violations`)."""
+        n_m, n_w = len(self._plants), self.omega.size
+        k = i
+        for _ in range((self.region is not None) + self._delay_region):
+            if k < n_m * n_w:
+                return k % n_w
+            k -= n_m * n_w
+        for _, mask, _ in self._masks:
+            n = int(mask.sum())
+            if k < self._n_band * n:
+                return int(np.flatnonzero(mask)[k % n])
+            k -= self._n_band * n
+        raise IndexError(i)
+
+    def _at_grid_point(self, k: int) -> "LoopConstraints":
+        """The constraints on the one-point grid ``omega[k]`` (the response sliced, not
+        recomputed)."""
+        out = copy.copy(self)
+        out.omega = self.omega[k:k + 1]
+        out._G = self._G[:, :, k:k + 1]
+        out._masks = out._build_masks()
+        return out
+
     def __call__(self, theta):
-        """Exact penalty :math:`\\mu\\max(0, \\max_i v_i)` and its gradient."""
-        v, dv = self.violations(theta, derivative=True)
+        """Exact penalty :math:`\\mu\\max(0, \\max_i v_i)` and its gradient.
+
+        The gradient is that of the largest violation, computed at its frequency only (the
+        constraints there on a one-point grid: the same violations, their derivatives).
+        """
+        theta = np.asarray(theta, float)
+        v, _ = self.violations(theta)
         if v.size == 0:
             return 0.0, np.zeros(self.block.n_params)
         i = int(np.argmax(v))
@@ -454,4 +555,7 @@ class LoopConstraints:
             return 0.0, np.zeros(self.block.n_params)
         if not np.isfinite(v[i]):
             return np.inf, None
-        return self.weight * float(v[i]), self.weight * np.real(dv[:, i])
+        v1, dv1 = self._at_grid_point(self._grid_index_of(i)).violations(theta,
+                                                                          derivative=True)
+        j = int(np.argmax(v1))
+        return self.weight * float(v[i]), self.weight * np.real(dv1[:, j])
