@@ -38,6 +38,7 @@ A requirements TOML file (example: ``gnc_slosh/data/vehicles/expendable_requirem
     time_limit = 1800.0          # s, wall clock
     bending_frequency_scales = [0.85, 1.15]   # optional: robust to the bending frequency
     bending_corner = {damping_ratio = 0.5}    # optional: with other bending fields scaled
+    corners = [{scale = 1.15, damping_ratio = 0.5}]   # optional: margins-only corner vehicles
     start = "expendable_tuned_controller"     # optional: warm start from a controller's schedule
 
 The accepted keys, their units and rules are listed in :mod:`gnc_slosh.description.schema`
@@ -75,6 +76,43 @@ __all__ = ["BENDING_CORNER_FIELDS", "MarginGoals", "GainBand", "TuneStructure", 
 def _is_number(v) -> bool:
     """A bare number (not a list)."""
     return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _corner_scale(c: Check, name: str, x, lo: float, hi: float, what: str) -> float:
+    if _is_number(x):
+        x = float(x)
+    if not (isinstance(x, float) and math.isfinite(x) and lo <= x <= hi):
+        c.fail(name, x, f"must be {what} in [{lo:g}, {hi:g}]")
+    return x
+
+
+def _corners(c: Check, given) -> tuple:
+    """The ``[design] corners`` list, validated: each a table with ``scale`` and bending
+    fields."""
+    if isinstance(given, (str, Mapping)) or not isinstance(given, (list, tuple)):
+        c.fail("corners", given, "must be a list of tables, e.g. [{scale = 1.15, "
+               "damping_ratio = 0.5, phi_tvc = 1.2, sigma_imu = 1.2}]")
+    if len(given) > 4:
+        c.fail("corners", len(given), "at most 4 corners (each adds the design models of one "
+               "vehicle)")
+    out = []
+    for j, corner in enumerate(given):
+        name = f"corners[{j}]"
+        if not isinstance(corner, Mapping):
+            c.fail(name, corner, "must be a table, e.g. {scale = 1.15, damping_ratio = 0.5}")
+        if "scale" not in corner:
+            c.fail(f"{name}.scale", None, "missing: the bending-frequency scale of the corner")
+        fields = {"scale": _corner_scale(c, f"{name}.scale", corner["scale"], 0.5, 2.0,
+                                         "a scale of the nominal bending frequency")}
+        for k, x in corner.items():
+            if k == "scale":
+                continue
+            if k not in BENDING_CORNER_FIELDS:
+                c.fail(f"{name}.{k}", x, "not a bending field (one of scale, "
+                       f"{', '.join(BENDING_CORNER_FIELDS)})")
+            fields[k] = _corner_scale(c, f"{name}.{k}", x, 0.1, 10.0, "a scale")
+        out.append(freeze(fields))
+    return tuple(out)
 
 
 def _below(obj, c: Check, **limits) -> None:
@@ -229,6 +267,11 @@ class DesignOptions(ArrayEq):
         Scales of other bending fields (``BENDING_CORNER_FIELDS``: damping ratio, mode
         deflections and slopes, generalised mass) applied to every scaled vehicle: the
         corner of a dispersion box the robust design covers (empty: none), -.
+    corners : tuple of mapping of str to float
+        Corners of a dispersion box, each one more robust design vehicle held to the margins
+        only (not the bands or the crossover range: the mode may be phase-stabilised there):
+        ``scale`` (the bending-frequency scale, required) and scales of other bending fields
+        (``BENDING_CORNER_FIELDS``); empty: none.
     robust_bands : bool
         The scaled vehicles must meet the gain-stabilised bands (and the crossover range) as
         well as the margins (True), or the margins only (False: there the bending mode may
@@ -253,10 +296,12 @@ class DesignOptions(ArrayEq):
     bending_frequency_scales: tuple = ()
     bending_corner: FrozenDict = field(default_factory=FrozenDict)
     robust_bands: bool = True
+    corners: tuple = ()
     start: Path | None = None
 
     def __post_init__(self):
         c = Check("DesignOptions")
+        set_fields(self, corners=_corners(c, self.corners))
         if not isinstance(self.robust_bands, (bool, np.bool_)):
             c.fail("robust_bands", self.robust_bands, "must be true or false")
         set_fields(self, robust_bands=bool(self.robust_bands))

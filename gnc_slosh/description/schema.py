@@ -369,6 +369,13 @@ _SECTIONS = [
            "fields scaled on every vehicle of bending_frequency_scales (a dispersion box's "
            "corner: e.g. {damping_ratio = 0.5, phi_tvc = 1.2, sigma_imu = 1.2}); with it a "
            "scale of 1 is allowed."),
+        _k("corners", "array of tables", "-", "[] (none)", "at most 4; each: scale (the "
+           "bending-frequency scale, in [0.5, 2], required) and any of damping_ratio, "
+           "generalized_mass, phi_tvc, sigma_tvc, phi_imu, sigma_imu (scales in [0.1, 10])",
+           "Corners of a dispersion box as robust design vehicles held to the margins only "
+           "(the bending mode may be phase-stabilised there): e.g. [{scale = 1.15, "
+           "damping_ratio = 0.5, phi_tvc = 1.2, sigma_imu = 1.2}]; verified on the grid with "
+           "the scaled vehicles."),
         _k("robust_bands", "boolean", "-", "true", "true or false", "Whether the vehicles of "
            "bending_frequency_scales must meet the [[gain_stabilisation]] bands and the "
            "[crossover] range too (true), or the margins only (false: the scaled bending mode "

@@ -215,13 +215,26 @@ def _dispersed_md(res, req):
 
 def _bending_md(res, req):
     """The worst case over the bending frequency (with ``bending_frequency_scales``)."""
-    scales = req.design.bending_frequency_scales
-    if not scales:
+    scales, corners = req.design.bending_frequency_scales, req.design.corners
+    if not scales and not corners:
         return []
+
+    def fields(c):
+        return ", ".join(f"{k} x {x:g}" for k, x in c.items())
+    what: list[str] = []
+    if scales:
+        what.append(f"every bending frequency scaled by {list(scales)}"
+                    + ("" if not req.design.bending_corner
+                       else ", with " + fields(req.design.bending_corner))
+                    + ("" if req.design.robust_bands else " (margins only)"))
+    if corners:
+        what.append("the corners " + "; ".join(
+            f"frequency x {c['scale']:g}" + "".join(f", {k} x {x:g}" for k, x in c.items()
+                                                    if k != "scale") for c in corners)
+            + " (margins only)")
+    text = "; ".join(what)
     out = ["", "## Worst case over the bending frequency", "",
-           f"Every bending frequency scaled by {list(scales)}"
-           + ("" if not req.design.bending_corner else ", with "
-              + ", ".join(f"{k} x {x:g}" for k, x in req.design.bending_corner.items()))
+           text[:1].upper() + text[1:]
            + " (robust design models at every design point; these vehicles verified on the "
            "grid of the verification times, the nominal one continuously)."]
     bw = res.bending

@@ -40,7 +40,7 @@ from ..synthesis.loopshape import LoopConstraints, NicholsRegion
 from ..synthesis.schedule import (attitude_block, attitude_design_plant, default_t_weight,
                                   design_model_times, design_point, initial_notched, initial_pd,
                                   scheduled_controller, section_bounds)
-from .robust import scaled_vehicles
+from .robust import corner_vehicles, scaled_vehicles
 
 if TYPE_CHECKING:
     from ..description.controller import Controller
@@ -96,6 +96,8 @@ class PointDesigner:
                                     delay_margin=_DELAY_TIGHTENING * m.delay_margin)
         #: The vehicles with scaled bending frequencies (robust design models).
         self.scaled = [v for _, v in scaled_vehicles(vehicle, req)]
+        #: The corners of ``[design] corners`` (robust design models, margins only).
+        self.corners = [v for _, v in corner_vehicles(vehicle, req)]
         self.bands = [(b.omega_min, b.omega_max, b.max_gain_db - opt.design_margin_db)
                       for b in req.gain_bands]
         self.W_T = default_t_weight(opt.bandwidth)
@@ -186,12 +188,16 @@ class PointDesigner:
         models = self.models(times) + list(extra)
         # robust design models: the scaled-bending vehicles at the same times join the hard
         # constraints and the stability of phase 1 (not the H-infinity objective)
-        robust = [m for v in self.scaled for m in self.models(times, v)]
-        lc = LoopConstraints(models + robust, self.block, servo=req.hardware,
+        # (the bands and the crossover range on the nominal models, and on the scaled ones
+        # with robust_bands; the Nichols region on all, the corners included)
+        scaled = [m for v in self.scaled for m in self.models(times, v)]
+        corners = [m for v in self.corners for m in self.models(times, v)]
+        banded = models + scaled if opt.robust_bands else list(models)
+        free = corners if opt.robust_bands else scaled + corners
+        lc = LoopConstraints(banded + free, self.block, servo=req.hardware,
                              region=self.region, gain_bands=tuple(self.bands),
-                             crossover=req.crossover, weight=10.0,
-                             band_models=None if opt.robust_bands else len(models))
-        self._robust = robust
+                             crossover=req.crossover, weight=10.0, band_models=len(banded))
+        self._robust = scaled + corners
         kw = dict(servo=req.hardware, disk_alpha=self.disk_alpha,
                   W_T=self.W_T, max_iter=opt.max_iter, sections=self.sections,
                   omega_max=req.structure.omega_max, zeta_max=req.structure.zeta_max,

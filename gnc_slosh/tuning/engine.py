@@ -346,9 +346,11 @@ def tune(vehicle: Vehicle, req: TuneRequirements, *, time_limit: float | None = 
                                         deadline=deadline)
             ctrl = schedule_controller(req, designs)
         check, bending = v, None   # (check: what the refinement follows)
-        if v.ok.all() and designer.scaled:
+        if v.ok.all() and (designer.scaled or designer.corners):
             say(f"verification of the bending-frequency scales "
-                f"{list(req.design.bending_frequency_scales)} at {vt.size} times ({clock()})")
+                f"{list(req.design.bending_frequency_scales)}"
+                + (f" and {len(designer.corners)} corner(s)" if designer.corners else "")
+                + f" at {vt.size} times ({clock()})")
             bending = verify_bending(vehicle, ctrl, req, vt)
             if bending is not None and not bending.ok:
                 check = bending.combined()
@@ -399,7 +401,7 @@ def tune(vehicle: Vehicle, req: TuneRequirements, *, time_limit: float | None = 
             vehicle, req, spec, vt, designer, designs, ctrl, v, say,
             deadline=deadline, history=history, t_start=t_start)
         reason += note
-        if joined and designer.scaled:   # the dispersed rounds changed the controller
+        if joined and (designer.scaled or designer.corners):   # (the controller changed)
             bending = verify_bending(vehicle, ctrl, req, vt)
     if bending is not None:
         reason += "; " + bending_text(bending)

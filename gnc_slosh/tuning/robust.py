@@ -38,7 +38,8 @@ if TYPE_CHECKING:
     from ..description.requirements import TuneRequirements
     from ..description.vehicle import Vehicle
 
-__all__ = ["scaled_vehicle", "scaled_vehicles", "BendingWorstCase", "verify_bending"]
+__all__ = ["scaled_vehicle", "scaled_vehicles", "corner_vehicles", "BendingWorstCase",
+           "verify_bending"]
 
 
 def scaled_vehicle(vehicle: Vehicle, scale: float,
@@ -105,6 +106,35 @@ def scaled_vehicles(vehicle: Vehicle, req: TuneRequirements) -> list:
                          f"the vehicle {vehicle.source} has no [[bending]] modes to scale")
     corner = req.design.bending_corner
     return [(s, scaled_vehicle(vehicle, s, corner)) for s in scales]
+
+
+def corner_vehicles(vehicle: Vehicle, req: TuneRequirements) -> list:
+    """``(scale, corner vehicle)`` for each of the requirements' ``[design] corners``.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle.
+    req : TuneRequirements
+        The requirements (``design.corners``).
+
+    Returns
+    -------
+    list of (float, Vehicle)
+        Empty without corners.
+
+    Raises
+    ------
+    InputError
+        Corners given for a vehicle without bending modes (naming the requirements file).
+    """
+    corners = req.design.corners
+    if corners and not vehicle.bending:
+        raise InputError(req.source, "design.corners", [dict(c) for c in corners],
+                         f"the vehicle {vehicle.source} has no [[bending]] modes to scale")
+    return [(c["scale"], scaled_vehicle(vehicle, c["scale"],
+                                        {k: x for k, x in c.items() if k != "scale"}))
+            for c in corners]
 
 
 @dataclass(frozen=True, eq=False)
@@ -214,13 +244,15 @@ def verify_bending(vehicle: Vehicle, ctrl: Controller, req: TuneRequirements,
     margins engine at the given times (exact delay), the band peaks refined in frequency; its
     cost is that of one grid verification per scale.  With ``[design] robust_bands =
     false`` the scaled vehicles are checked on the margins only (no bands, no crossover
-    range).
+    range); the ``[design] corners`` vehicles follow them (margins only), their scales
+    repeated in ``scales``.
     """
-    pairs = scaled_vehicles(vehicle, req)
+    margins_only = dataclasses.replace(req, gain_bands=(), crossover=None)
+    pairs = [(s, v, req if req.design.robust_bands else margins_only)
+             for s, v in scaled_vehicles(vehicle, req)]
+    pairs += [(s, v, margins_only) for s, v in corner_vehicles(vehicle, req)]
     if not pairs:
         return None
-    if not req.design.robust_bands:   # the margins only on the scaled vehicles
-        req = dataclasses.replace(req, gain_bands=(), crossover=None)
-    return BendingWorstCase(scales=tuple(s for s, _ in pairs),
-                            verifications=tuple(verify(v, ctrl, req, times, continuous=False)
-                                                for _, v in pairs))
+    return BendingWorstCase(scales=tuple(s for s, _, _ in pairs),
+                            verifications=tuple(verify(v, ctrl, r, times, continuous=False)
+                                                for _, v, r in pairs))
