@@ -113,3 +113,54 @@ def test_scaled_vehicles_are_verified_on_the_margins_only(tmp_path):
     full = dataclasses.replace(req, design=dataclasses.replace(req.design, robust_bands=True))
     bw_full = verify_bending(vehicle, ctrl, full, times)
     assert all("gain_band:bending_1_and_above" in v.deficits for v in bw_full.verifications)
+
+
+# ------------------------------------------------------------------ [design] corners
+CORNER_115 = {"scale": 1.15, **CORNER}
+
+
+def test_corners_are_read_and_bad_ones_are_named():
+    data = _bundled_requirements()
+    data["design"]["corners"] = [CORNER_115, {"scale": 0.85, "damping_ratio": 0.5}]
+    got = requirements_from_dict(data, "r.toml").design.corners
+    assert [dict(c) for c in got] == [CORNER_115, {"scale": 0.85, "damping_ratio": 0.5}]
+    for bad, field in (([{"damping_ratio": 0.5}], r"corners\[0\]\.scale"),
+                       ([{"scale": 3.0}], r"corners\[0\]\.scale"),
+                       ([CORNER_115, {"scale": 1.1, "omega": 2.0}], r"corners\[1\]\.omega"),
+                       ([{"scale": 1.1, "phi_tvc": -1.0}], r"corners\[0\]\.phi_tvc"),
+                       ({"scale": 1.1}, r"design\.corners"),
+                       ([CORNER_115] * 5, r"design\.corners")):
+        data["design"]["corners"] = bad
+        with pytest.raises(InputError, match=r"r\.toml.*" + field):
+            requirements_from_dict(data, "r.toml")
+
+
+def test_corner_vehicles_and_their_design_models(tmp_path):
+    """Each corner is the vehicle with its bending fields scaled (checked against the vehicle
+    description); the designer puts the nominal and the frequency-scaled models under the
+    bands and the corners' models under the Nichols region only; the scaled verification
+    checks the corners on the margins only, after the scaled vehicles."""
+    from gnc_slosh.tuning.designer import PointDesigner
+    from gnc_slosh.tuning.robust import corner_vehicles
+    vehicle, req, _, _, times = _slice(tmp_path)
+    req = dataclasses.replace(req, design=dataclasses.replace(
+        req.design, bending_frequency_scales=(0.85, 1.15), bending_corner={},
+        robust_bands=True, corners=(CORNER_115,)))
+    (s, v), = corner_vehicles(vehicle, req)
+    b0, b = vehicle.bending[0], v.bending[0]
+    assert s == 1.15
+    assert np.allclose(b.omega, 1.15 * np.asarray(b0.omega), rtol=1e-15)
+    assert np.allclose(b.damping_ratio, 0.5 * np.asarray(b0.damping_ratio), rtol=1e-15)
+    assert np.allclose(b.sigma_imu, 1.2 * np.asarray(b0.sigma_imu), rtol=1e-15)
+    assert np.array_equal(b.phi_imu, b0.phi_imu)
+    des = PointDesigner(vehicle, req)
+    _, lc, _ = des._problem(10.0, [9.75, 10.25], ())
+    assert len(lc._plants) == 3 * 4 and lc._n_band == 3 * 3
+    ctrl = load_controller(bundled_path("expendable_tuned_controller", "controller"))
+    bw = verify_bending(vehicle, ctrl, req, times)
+    assert bw.scales == (0.85, 1.15, 1.15)
+    assert "gain_band:bending_1_and_above" in bw.verifications[1].deficits
+    want = verify(v, ctrl, dataclasses.replace(req, gain_bands=()), times, continuous=False)
+    assert set(bw.verifications[2].deficits) == set(want.deficits)
+    for k in want.deficits:
+        np.testing.assert_array_equal(bw.verifications[2].deficits[k], want.deficits[k])
