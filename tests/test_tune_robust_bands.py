@@ -164,3 +164,17 @@ def test_corner_vehicles_and_their_design_models(tmp_path):
     assert set(bw.verifications[2].deficits) == set(want.deficits)
     for k in want.deficits:
         np.testing.assert_array_equal(bw.verifications[2].deficits[k], want.deficits[k])
+    # the worst case and the combined verification over the mixed set (bands on the scaled
+    # vehicles, margins only at the corner): a band is the worst over the vehicles held to
+    # it, a margin the worst over all three (a tune with corners crashed here with a KeyError)
+    worst, comb = bw.worst(), bw.combined()
+    band = "gain_band:bending_1_and_above"
+    d = np.array([bw.verifications[i].deficits[band] for i in (0, 1)])
+    i, k = np.unravel_index(int(np.argmax(d)), d.shape)
+    assert worst[band]["deficit"] == d[i, k] and worst[band]["scale"] == bw.scales[i]
+    np.testing.assert_array_equal(comb.deficits[band], d.max(axis=0))
+    for key in want.deficits:
+        all3 = np.array([v.deficits[key] for v in bw.verifications])
+        assert worst[key]["deficit"] == all3.max()
+        np.testing.assert_array_equal(comb.deficits[key], all3.max(axis=0))
+    assert set(comb.deficits) == set(bw.verifications[0].deficits)

@@ -137,6 +137,11 @@ def corner_vehicles(vehicle: Vehicle, req: TuneRequirements) -> list:
             for c in corners]
 
 
+def _union(dicts) -> list:
+    """The keys of several dicts, each once, in the order first met."""
+    return list(dict.fromkeys(k for d in dicts for k in d))
+
+
 @dataclass(frozen=True, eq=False)
 class BendingWorstCase:
     """The scaled vehicles' verifications and their worst case over the bending frequency.
@@ -166,10 +171,12 @@ class BendingWorstCase:
         Verification
         """
         first = self.verifications[0]
-        deficits = {k: np.max([v.deficits[k] for v in self.verifications], axis=0)
-                    for k in first.deficits}
-        bands = {k: np.max([v.band_gain_db[k] for v in self.verifications], axis=0)
-                 for k in first.band_gain_db}
+        deficits = {k: np.max([v.deficits[k] for v in self.verifications if k in v.deficits],
+                              axis=0)
+                    for k in _union(v.deficits for v in self.verifications)}
+        bands = {k: np.max([v.band_gain_db[k] for v in self.verifications
+                            if k in v.band_gain_db], axis=0)
+                 for k in _union(v.band_gain_db for v in self.verifications)}
         return Verification(stack=first.stack, deficits=deficits, band_gain_db=bands,
                             crossover=first.crossover, continuous=None)
 
@@ -190,8 +197,11 @@ class BendingWorstCase:
                  "phase_margin": "phase_margin_deg", "delay_margin": "delay_margin",
                  "disk_margin": "disk_margin"}
         out = {}
-        for key in self.verifications[0].deficits:
-            d = np.array([v.deficits[key] for v in self.verifications])   # (n_scales, N)
+        for key in _union(v.deficits for v in self.verifications):
+            # (n_scales, N); -inf where a vehicle is not held to the requirement (a corner,
+            # margins only)
+            d = np.array([v.deficits[key] if key in v.deficits
+                          else np.full(v.times.shape, -np.inf) for v in self.verifications])
             i, k = np.unravel_index(int(np.argmax(d)), d.shape)
             v = self.verifications[i]
             row = {"deficit": float(d[i, k]), "scale": float(self.scales[i]),
