@@ -19,7 +19,8 @@ from gnc_slosh.description.controller import load_controller
 from gnc_slosh.report.margins import requirement_check
 
 #: (vehicle, tuned controller) pairs bundled with the package.
-TUNED = [("demonstrator", "demonstrator_hinf_controller"), ("expendable", "expendable_tuned_controller")]
+TUNED = [("demonstrator", "demonstrator_hinf_controller"), ("expendable", "expendable_tuned_controller"),
+         ("expendable", "expendable_nominal_tuned_controller")]
 
 
 def _load(vehicle, controller):

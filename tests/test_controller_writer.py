@@ -16,7 +16,7 @@ from gnc_slosh.description import (Controller, FilterSection, GainSchedule,
 from gnc_slosh.description.bundled import bundled_path
 
 BUNDLED = ["demonstrator_controller", "expendable_controller", "demonstrator_hinf_controller",
-           "expendable_tuned_controller"]
+           "expendable_tuned_controller", "expendable_nominal_tuned_controller"]
 
 
 def _same(a, b):

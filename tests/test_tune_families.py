@@ -3,7 +3,7 @@ interpolated controller does not verify between them.
 
 The case: a 0.5 s slice of the expendable ascent (9.75-10.25 s, the trajectory rows
 interpolated from the bundled trajectory and the propellant masses of the full ascent at
-those times) tuned to ``expendable_requirements`` at the fixed design times 9.75, 10.0 and
+those times) tuned to ``expendable_nominal_requirements`` at the fixed design times 9.75, 10.0 and
 10.25 s.  The engine of main before issue 28 (run on this case while writing the test) designs
 10.0 s into another family than 9.75 s and stops "verified" at its three grid times; between
 them the loop breaks the -3 dB gain-stabilisation limit by 1.8 dB over 9.772-9.986 s (the
@@ -52,7 +52,7 @@ def _slice_files(tmp_path):
         assert old in text
         text = text.replace(old, f"initial_propellant = {float(m[0, j])!r}")
     (tmp_path / "vehicle.toml").write_text(text)
-    req = bundled_path("expendable_requirements", "requirements").read_text()
+    req = bundled_path("expendable_nominal_requirements", "requirements").read_text()
     req = req.replace('times = "auto"', "times = [9.75, 10.0, 10.25]")
     assert "times = [9.75" in req
     (tmp_path / "req.toml").write_text(req)
@@ -120,7 +120,7 @@ def test_join_keeps_a_redesign_only_when_the_span_verifies():
     from gnc_slosh.tuning import engine
     from gnc_slosh.tuning.designer import schedule_controller
     vehicle = load_vehicle(ISSUE28_VEHICLE)
-    req = load_requirements(bundled_path("expendable_requirements", "requirements"))
+    req = load_requirements(bundled_path("expendable_nominal_requirements", "requirements"))
     ctrl, designs = _bundled_designs(req)
     assert np.allclose(schedule_controller(req, designs).gains.attitude, ctrl.gains.attitude)
     pair = {t: designs[t] for t in (10.0, 10.25)}
@@ -187,7 +187,7 @@ def test_join_between_design_points_off_the_verification_grid():
     from gnc_slosh.tuning import engine
     from gnc_slosh.tuning.designer import schedule_controller
     vehicle = load_vehicle(ISSUE28_VEHICLE)
-    req = load_requirements(bundled_path("expendable_requirements", "requirements"))
+    req = load_requirements(bundled_path("expendable_nominal_requirements", "requirements"))
     _, designs = _bundled_designs(req)
     six = {t: designs[10.0 if t < 10.12 else 10.25] for t in (10.0, 10.05, 10.1, 10.15, 10.2,
                                                                10.25)}

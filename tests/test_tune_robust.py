@@ -139,6 +139,27 @@ def test_bundled_expendable_requirements_design_over_the_bending_range(expendabl
     assert min(b.omega_min for b in r.gain_bands) <= 0.85 * lowest + 1e-9
 
 
+def test_bundled_expendable_corners_are_corners_of_the_bending_dispersion_box():
+    """Each ``[design] corners`` entry of the bundled ``expendable_requirements`` sits at an
+    end of the bending-frequency range of ``expendable_bending_dispersions`` with the mode
+    least damped and most strongly coupled there (the box's lower damping bound, the upper
+    bounds of the gimbal deflection and the IMU slope), and the tune starts from the nominal
+    stage's bundled result."""
+    r = load_requirements(bundled_path("expendable_requirements", "requirements"))
+    spec = load_dispersions(bundled_path("expendable_bending_dispersions", "dispersions"))
+    box = {q.target.split(".")[-1]: q for q in spec.parameters}
+    assert set(box) == {"omega", "damping_ratio", "phi_tvc", "sigma_imu"}
+    assert r.design.corners
+    for c in r.design.corners:
+        assert c["scale"] in (box["omega"].lo, box["omega"].hi)
+        assert dict(c) == {"scale": c["scale"], "damping_ratio": box["damping_ratio"].lo,
+                           "phi_tvc": box["phi_tvc"].hi, "sigma_imu": box["sigma_imu"].hi}
+    assert r.design.start == bundled_path("expendable_nominal_tuned_controller", "controller")
+    nominal = load_requirements(bundled_path("expendable_nominal_requirements", "requirements"))
+    assert nominal.design.start is None and not nominal.design.corners
+    assert (nominal.margins, nominal.gain_bands) == (r.margins, r.gain_bands)
+
+
 # ------------------------------------------------------------------ design models
 def test_point_designer_adds_the_scaled_design_models(expendable):
     """The designer's scaled vehicles give design models whose bending pole is the scale
@@ -259,7 +280,7 @@ def test_worst_case_over_the_bending_frequency_and_its_report(tmp_path):
 
     vehicle, req = _slice_files(tmp_path)
     assert req.design.bending_frequency_scales == (0.85, 1.15)
-    ctrl = load_controller(bundled_path("expendable_tuned_controller", "controller"))
+    ctrl = load_controller(bundled_path("expendable_nominal_tuned_controller", "controller"))
     near = dataclasses.replace(req, design=dataclasses.replace(
         req.design, bending_frequency_scales=(0.95, 0.97)))
     worst = verify_bending(vehicle, ctrl, near, SLICE).worst()
@@ -402,7 +423,7 @@ def test_bending_corner_scales_the_other_bending_fields(tmp_path):
     from gnc_slosh.description.requirements import DesignOptions
     from gnc_slosh.tuning.robust import scaled_vehicles
     vehicle = load_vehicle(bundled_path("expendable", "vehicle"))
-    req = load_requirements(bundled_path("expendable_requirements", "requirements"))
+    req = load_requirements(bundled_path("expendable_nominal_requirements", "requirements"))
     corner = {"damping_ratio": 0.5, "phi_tvc": 1.2, "sigma_imu": 1.2}
     req = dataclasses.replace(req, design=dataclasses.replace(
         req.design, bending_frequency_scales=(0.85, 1.0, 1.15), bending_corner=corner))

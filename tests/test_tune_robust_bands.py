@@ -29,7 +29,7 @@ CORNER = {"damping_ratio": 0.5, "phi_tvc": 1.2, "sigma_imu": 1.2}
 
 
 def _bundled_requirements():
-    with open(bundled_path("expendable_requirements", "requirements"), "rb") as f:
+    with open(bundled_path("expendable_nominal_requirements", "requirements"), "rb") as f:
         return tomllib.load(f)
 
 
@@ -101,7 +101,7 @@ def test_scaled_vehicles_are_verified_on_the_margins_only(tmp_path):
     vehicle with requirements that have no band (same deficits, no band key), and with
     ``robust_bands = true`` it checks the band too."""
     vehicle, req, _, _, times = _slice(tmp_path)
-    ctrl = load_controller(bundled_path("expendable_tuned_controller", "controller"))
+    ctrl = load_controller(bundled_path("expendable_nominal_tuned_controller", "controller"))
     bw = verify_bending(vehicle, ctrl, req, times)
     bare = dataclasses.replace(req, gain_bands=())
     for (s, v), got in zip(scaled_vehicles(vehicle, req), bw.verifications):
@@ -156,7 +156,7 @@ def test_corner_vehicles_and_their_design_models(tmp_path):
     des = PointDesigner(vehicle, req)
     _, lc, _ = des._problem(10.0, [9.75, 10.25], ())
     assert len(lc._plants) == 3 * 4 and lc._n_band == 3 * 3
-    ctrl = load_controller(bundled_path("expendable_tuned_controller", "controller"))
+    ctrl = load_controller(bundled_path("expendable_nominal_tuned_controller", "controller"))
     bw = verify_bending(vehicle, ctrl, req, times)
     assert bw.scales == (0.85, 1.15, 1.15)
     assert "gain_band:bending_1_and_above" in bw.verifications[1].deficits

@@ -26,7 +26,7 @@ from gnc_slosh.errors import InputError
 from gnc_slosh.synthesis.schedule import scheduled_controller
 from gnc_slosh.tuning.start import start_schedule
 
-REQ = bundled_path("expendable_requirements", "requirements")
+REQ = bundled_path("expendable_nominal_requirements", "requirements")
 
 
 def _req(tmp_path, line):
@@ -41,10 +41,10 @@ def expendable():
 
 
 def test_start_names_a_bundled_or_a_neighbouring_controller(tmp_path):
-    req = load_requirements(_req(tmp_path, 'start = "expendable_tuned_controller"'))
-    assert req.design.start == bundled_path("expendable_tuned_controller", "controller")
-    (tmp_path / "mine.toml").write_text(bundled_path("expendable_tuned_controller",
-                                                     "controller").read_text())
+    req = load_requirements(_req(tmp_path, 'start = "expendable_nominal_tuned_controller"'))
+    assert req.design.start == bundled_path("expendable_nominal_tuned_controller", "controller")
+    (tmp_path / "mine.toml").write_text(bundled_path(
+        "expendable_nominal_tuned_controller", "controller").read_text())
     req = load_requirements(_req(tmp_path, 'start = "mine.toml"'))
     assert req.design.start == tmp_path / "mine.toml"
     assert load_requirements(REQ).design.start is None
@@ -86,14 +86,14 @@ def test_theta_inverts_the_schedule_and_interpolates_as_flown(tmp_path, expendab
 
 
 def test_start_outside_the_structure_is_refused(tmp_path, expendable):
-    base = load_requirements(_req(tmp_path, 'start = "expendable_tuned_controller"'))
+    base = load_requirements(_req(tmp_path, 'start = "expendable_nominal_tuned_controller"'))
     one = dataclasses.replace(base, structure=dataclasses.replace(base.structure, sections=1))
     with pytest.raises(InputError, match=r"design\.start.*needs 1 filter\(s\) of kind"):
         start_schedule(one, expendable)
     base2 = load_requirements(_req(tmp_path, 'start = "expendable_controller"'))
     with pytest.raises(InputError, match=r"design\.start.*filters are \['notch'\]"):
         start_schedule(base2, expendable)
-    text = bundled_path("expendable_tuned_controller", "controller").read_text()
+    text = bundled_path("expendable_nominal_tuned_controller", "controller").read_text()
     (tmp_path / "drift.toml").write_text(text.replace("[gains]\n", "[gains]\ndrift = [0.01]\n"))
     with pytest.raises(InputError, match=r"design\.start.*drift gains"):
         start_schedule(load_requirements(_req(tmp_path, 'start = "drift.toml"')), expendable)
@@ -113,7 +113,7 @@ def test_every_design_point_starts_from_the_start_schedule(tmp_path, monkeypatch
     it is kept without a design; where it does not, it is the first warm start."""
     from gnc_slosh.tuning import engine
     from gnc_slosh.tuning.designer import PointDesigner
-    req = load_requirements(_req(tmp_path, 'start = "expendable_tuned_controller"'))
+    req = load_requirements(_req(tmp_path, 'start = "expendable_nominal_tuned_controller"'))
     req = dataclasses.replace(req, design=dataclasses.replace(
         req.design, times=np.array([0.0, 70.0, 140.0]), bending_frequency_scales=(),
         bending_corner={}, verify_step=0.0))
@@ -153,7 +153,7 @@ def test_zeta_min_floors_the_sections_and_the_start(tmp_path, expendable):
     assert np.allclose(np.exp(lo[[3, 5, 7, 9]]), 0.05) and np.allclose(np.exp(hi[[3, 5]]), 20)
     assert np.allclose(np.exp(section_bounds(2)[0][[3, 5]]), 1e-4)
     text = REQ.read_text().replace("sections = 2\n", "sections = 2\nzeta_min = 0.05\n")
-    text = text.replace("[design]\n", '[design]\nstart = "expendable_tuned_controller"\n')
+    text = text.replace("[design]\n", '[design]\nstart = "expendable_nominal_tuned_controller"\n')
     (tmp_path / "req.toml").write_text(text)
     req = load_requirements(tmp_path / "req.toml")
     assert req.structure.zeta_min == 0.05

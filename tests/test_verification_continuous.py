@@ -93,7 +93,7 @@ def test_a_gain_spike_between_grid_points_is_found():
 
 def test_tune_verification_is_continuous_and_says_so(expendable):
     vehicle, ctrl = expendable
-    req = load_requirements(bundled_path("expendable_requirements", "requirements"))
+    req = load_requirements(bundled_path("expendable_nominal_requirements", "requirements"))
     vt = verification_times(np.asarray(vehicle.trajectory.t, float), req.design.verify_step)
     vt = vt[(vt >= 104.0) & (vt <= 110.0)]
     grid = verify(vehicle, ctrl, req, vt, continuous=False)

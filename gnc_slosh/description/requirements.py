@@ -39,7 +39,7 @@ A requirements TOML file (example: ``gnc_slosh/data/vehicles/expendable_requirem
     bending_frequency_scales = [0.85, 1.15]   # optional: robust to the bending frequency
     bending_corner = {damping_ratio = 0.5}    # optional: with other bending fields scaled
     corners = [{scale = 1.15, damping_ratio = 0.5}]   # optional: margins-only corner vehicles
-    start = "expendable_tuned_controller"     # optional: warm start from a controller's schedule
+    start = "expendable_nominal_tuned_controller"   # optional: warm start from a schedule
 
 The accepted keys, their units and rules are listed in :mod:`gnc_slosh.description.schema`
 (and in the generated file-format reference).  Every value error names the file, the field
