@@ -229,8 +229,9 @@ def test_infeasible_requirements_end_in_bounded_time_with_exit_1(tmp_path, capsy
     "demonstrator",
     "expendable"])
 def test_bundled_tune_runs_verify(vehicle, tmp_path):
-    """The full bundled tune (demonstrator about 5 min where written, expendable about 9 min on 2
-    cores, 2026-12-25): exit 0, and ``gnc-slosh margins`` verifies it."""
+    """The full bundled tune (2-core machine beside another tune, 2026-12-25: demonstrator
+    255 s, expendable, the second stage with its corners, 830 s): exit 0, and ``gnc-slosh
+    margins`` verifies it."""
     out = tmp_path / "tune"
     assert main(["tune", vehicle, "--requirements", f"{vehicle}_requirements",
                  "--out", str(out), "--quiet"]) == 0
