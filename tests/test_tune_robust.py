@@ -140,18 +140,19 @@ def test_bundled_expendable_requirements_design_over_the_bending_range(expendabl
 
 
 def test_bundled_expendable_corners_are_corners_of_the_bending_dispersion_box():
-    """Each ``[design] corners`` entry of the bundled ``expendable_requirements`` sits at an
-    end of the bending-frequency range of ``expendable_bending_dispersions`` with the mode
-    least damped and most strongly coupled there (the box's lower damping bound, the upper
-    bounds of the gimbal deflection and the IMU slope), and the tune starts from the nominal
-    stage's bundled result."""
+    """The ``[design] corners`` of the bundled ``expendable_requirements`` span the
+    bending-frequency range of ``expendable_bending_dispersions`` (both ends included), each
+    with the mode least damped and most strongly coupled (the box's lower damping bound, the
+    upper bounds of the gimbal deflection and the IMU slope), and the tune starts from the
+    nominal stage's bundled result."""
     r = load_requirements(bundled_path("expendable_requirements", "requirements"))
     spec = load_dispersions(bundled_path("expendable_bending_dispersions", "dispersions"))
     box = {q.target.split(".")[-1]: q for q in spec.parameters}
     assert set(box) == {"omega", "damping_ratio", "phi_tvc", "sigma_imu"}
-    assert r.design.corners
+    scales = [c["scale"] for c in r.design.corners]
+    assert {box["omega"].lo, box["omega"].hi} <= set(scales)
     for c in r.design.corners:
-        assert c["scale"] in (box["omega"].lo, box["omega"].hi)
+        assert box["omega"].lo <= c["scale"] <= box["omega"].hi
         assert dict(c) == {"scale": c["scale"], "damping_ratio": box["damping_ratio"].lo,
                            "phi_tvc": box["phi_tvc"].hi, "sigma_imu": box["sigma_imu"].hi}
     assert r.design.start == bundled_path("expendable_nominal_tuned_controller", "controller")

@@ -574,14 +574,14 @@ def design_point(models: list, theta0: np.ndarray, *, servo: Servo | None = None
         Sections of :func:`attitude_block`.
     omega_max, zeta_max, pole_max : float
         As in :func:`design_schedule`.
-    zeta_min : float
-        Smallest section damping ratio (:func:`section_bounds`).
     penalty : callable, optional
         Extra constraints, ``penalty(theta) -> (value, gradient)`` (e.g.
         :class:`gnc_slosh.synthesis.loopshape.LoopConstraints`), passed to
         :func:`hinfstruct`.
     deadline : float, optional
         A ``time.perf_counter()`` value, passed to both :func:`hinfstruct` runs.
+    zeta_min : float
+        Smallest section damping ratio (:func:`section_bounds`).
     actuator, delay : optional
         Deprecated form of ``servo`` (as in :func:`attitude_design_plant`).
 
