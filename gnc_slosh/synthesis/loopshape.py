@@ -444,7 +444,7 @@ class LoopConstraints:
         w = np.asarray(weights, float).ravel()
         K, dK = self._K(theta, True)
         G = self._G
-        L = sum(K[None, :, j] * G[:, j] for j in range(G.shape[1]))
+        L = np.asarray(sum(K[None, :, j] * G[:, j] for j in range(G.shape[1])))
         Cg = np.zeros(L.shape)
         Cp = np.zeros(L.shape)
         terms = self._terms(L)
