@@ -64,3 +64,20 @@ def test_penalty_gradient_is_that_of_the_largest_violation():
         assert f == lc.weight * v[i]
         np.testing.assert_allclose(g, lc.weight * np.real(dv[:, i]), rtol=1e-12,
                                    atol=1e-14 * np.abs(g).max())
+
+
+def test_weighted_gradient_ignores_a_nan_loop_value_of_zero_weight():
+    """A NaN plant response at one model and frequency (weight 0 there) leaves the weighted
+    gradient equal to the full Jacobian's, restricted to the finite violations (it zeroed the
+    whole gradient, which stops L-BFGS-B as if converged)."""
+    lc = _constraints()
+    lc._G = lc._G.copy()
+    lc._G[0, :, 5] = np.nan
+    v, dv = lc.violations(TH, derivative=True)
+    fin = np.isfinite(v)
+    assert 0 < (~fin).sum() < fin.size
+    w = np.where(fin, 1.0, 0.0) / fin.sum()
+    ref = np.where(fin[None], np.nan_to_num(np.real(dv)), 0.0) @ w
+    g = lc.weighted_gradient(TH, w)
+    assert np.abs(ref).max() > 0.1
+    np.testing.assert_allclose(g, ref, rtol=1e-10, atol=1e-12)

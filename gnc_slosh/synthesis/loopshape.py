@@ -458,12 +458,20 @@ class LoopConstraints:
             wt = w[k:k + n].reshape(v.shape)
             k += n
             rows = slice(0, v.shape[0])
-            Cg[rows, cols] += wt * cg
-            Cp[rows, cols] += wt * cp
+            # a zero weight contributes nothing, also where its coefficient is not finite
+            # (a NaN loop value at one model and frequency must not poison the others)
+            with np.errstate(invalid="ignore"):
+                Cg[rows, cols] += np.where(wt != 0, wt * cg, 0.0)
+                Cp[rows, cols] += np.where(wt != 0, wt * cp, 0.0)
         with np.errstate(divide="ignore", invalid="ignore"):
-            W = np.where((Cg != 0) | (Cp != 0), (_DB * Cg - 1j * Cp) / L, 0.0)
-        H = np.einsum("mjw,mw->jw", G, W)
-        return np.nan_to_num(np.real(np.einsum("pwj,jw->p", dK, H)))
+            W = np.where(((Cg != 0) | (Cp != 0)) & np.isfinite(L), (_DB * Cg - 1j * Cp) / L,
+                         0.0)
+        W = np.where(np.isfinite(W), W, 0.0)
+        if np.isfinite(G).all():
+            H = np.einsum("mjw,mw->jw", G, W)
+        else:
+            H = np.where(W[:, None, :] != 0, G * W[:, None, :], 0.0).sum(axis=0)
+        return np.nan_to_num(np.real(np.einsum("pwj,jw->p", np.nan_to_num(dK), H)))
 
     def _lag_half_width(self, pm: float) -> np.ndarray:
         r"""Lag-side phase half-width of the region on the grid, rad, shape (n_w,):
