@@ -309,12 +309,13 @@ def test_worst_case_over_the_bending_frequency_and_its_report(tmp_path):
     write_tune_report(res, vehicle, req, tmp_path / "out")
     data = json.loads((tmp_path / "out" / "bending_worst_case.json").read_text())
     assert data["scales"] == [0.85, 1.15] and data["ok"] is False
+    assert data["vehicles"] == ["x0.85", "x1.15"]
     assert data["worst"]["stability"] == {"deficit": None, "scale": w["scale"],
-                                          "time": w["time"]}
+                                          "vehicle": f"x{w['scale']:g}", "time": w["time"]}
     assert "delay_margin" in data["worst"] and "gain_band:bending_1_and_above" in data["worst"]
     md = (tmp_path / "out" / "report.md").read_text()
     assert "## Worst case over the bending frequency" in md
-    assert "| stability | unstable | closed loop unstable | 0.85 |" in md
+    assert "| stability | unstable | closed loop unstable | x0.85 |" in md
     assert "NOT over the bending-frequency scales" in md
 
 

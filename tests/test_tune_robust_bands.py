@@ -80,9 +80,13 @@ def test_bands_hold_on_the_leading_models_only(tmp_path):
     assert split.worst(theta) == max(a.worst(theta), b.worst(theta))
     every = LoopConstraints(nominal + scaled, des.block, gain_bands=bands, **kw).at(split.omega)
     assert every.worst(theta) > split.worst(theta)
-    # the penalty's gradient is that of the binding constraint of the split set
+    # the penalty and its gradient are those of the binding constraint of the split set
     f, g = split(theta)
     assert f == pytest.approx(split.weight * max(split.worst(theta), 0.0), rel=1e-12)
+    v, dv = split.violations(theta, derivative=True)
+    i = int(np.argmax(v))
+    want = split.weight * np.real(dv[:, i]) if v[i] > 0 else np.zeros_like(g)
+    np.testing.assert_allclose(g, want, rtol=1e-10, atol=1e-12 * max(np.abs(want).max(), 1.0))
     # the designer's problem is the split one
     _, lc, _ = des._problem(10.0, [9.75, 10.25], ())
     assert lc._n_band == len(nominal) and len(lc._plants) == len(nominal) + len(scaled)
@@ -129,7 +133,9 @@ def test_corners_are_read_and_bad_ones_are_named():
                        ([CORNER_115, {"scale": 1.1, "omega": 2.0}], r"corners\[1\]\.omega"),
                        ([{"scale": 1.1, "phi_tvc": -1.0}], r"corners\[0\]\.phi_tvc"),
                        ({"scale": 1.1}, r"design\.corners"),
-                       ([CORNER_115] * 5, r"design\.corners")):
+                       ([CORNER_115] * 5, r"design\.corners"),
+                       ([{"scale": 1.0, "sigma_imu": 1.0}], r"corners\[0\].*nominal vehicle"),
+                       ([CORNER_115, dict(CORNER_115)], r"corners\[1\].*repeats corners\[0\]")):
         data["design"]["corners"] = bad
         with pytest.raises(InputError, match=r"r\.toml.*" + field):
             requirements_from_dict(data, "r.toml")
@@ -172,6 +178,10 @@ def test_corner_vehicles_and_their_design_models(tmp_path):
     d = np.array([bw.verifications[i].deficits[band] for i in (0, 1)])
     i, k = np.unravel_index(int(np.argmax(d)), d.shape)
     assert worst[band]["deficit"] == d[i, k] and worst[band]["scale"] == bw.scales[i]
+    assert bw.labels == ("x0.85", "x1.15",
+                         "corner x1.15 (damping_ratio x0.5, phi_tvc x1.2, sigma_imu x1.2)")
+    from gnc_slosh.tuning.engine import bending_text
+    assert bending_text(bw).startswith("bending-frequency scales [0.85, 1.15] and 1 corner(s)")
     np.testing.assert_array_equal(comb.deficits[band], d.max(axis=0))
     for key in want.deficits:
         all3 = np.array([v.deficits[key] for v in bw.verifications])

@@ -111,8 +111,12 @@ def _corners(c: Check, given) -> tuple:
                 c.fail(f"{name}.{k}", x, "not a bending field (one of scale, "
                        f"{', '.join(BENDING_CORNER_FIELDS)})")
             fields[k] = _corner_scale(c, f"{name}.{k}", x, 0.1, 10.0, "a scale")
-        out.append(freeze(fields))
-    return tuple(out)
+        if all(x == 1.0 for x in fields.values()):
+            c.fail(name, dict(corner), "is the nominal vehicle (every scale 1): not a corner")
+        if fields in out:
+            c.fail(name, dict(corner), f"repeats corners[{out.index(fields)}]")
+        out.append(fields)
+    return tuple(freeze(f) for f in out)
 
 
 def _below(obj, c: Check, **limits) -> None:

@@ -214,7 +214,8 @@ def _dispersed_md(res, req):
 
 
 def _bending_md(res, req):
-    """The worst case over the bending frequency (with ``bending_frequency_scales``)."""
+    """The worst case over the bending frequency (with ``bending_frequency_scales`` or
+    ``corners``): per requirement the worst value, its deficit, the vehicle and the time."""
     scales, corners = req.design.bending_frequency_scales, req.design.corners
     if not scales and not corners:
         return []
@@ -241,13 +242,13 @@ def _bending_md(res, req):
     if bw is None:
         return out + ["Not evaluated: the nominal design is not verified.", ""]
     out += [f"**{'Holds' if bw.ok else 'Fails'}** on the scaled vehicles.", "",
-            "| requirement | worst value | deficit | scale | t [s] |", "|---|---|---|---|---|"]
+            "| requirement | worst value | deficit | vehicle | t [s] |", "|---|---|---|---|---|"]
     for key, r in bw.worst().items():
         if key == "stability":
             value = "unstable" if r["deficit"] > 0 else "stable"
         else:
             value = _f(r.get("value"))
-        out.append(f"| {key} | {value} | {deficit_text(key, r['deficit'])} | {r['scale']:g} "
+        out.append(f"| {key} | {value} | {deficit_text(key, r['deficit'])} | {r['vehicle']} "
                    f"| {r['time']:g} |")
     return out + [""]
 
@@ -263,9 +264,10 @@ def bending_worst_case(res: TuneResult) -> dict:
     Returns
     -------
     dict
-        ``scales``, ``ok`` and ``worst``: per requirement ``deficit`` (units of
-        ``gnc_slosh.tuning.UNITS``, ``inf`` written as null), ``scale``, ``time`` (s) and for
-        margins and bands the worst ``value`` (dB, deg, s or -).
+        ``scales``, ``vehicles`` (their labels), ``ok`` and ``worst``: per requirement
+        ``deficit`` (units of ``gnc_slosh.tuning.UNITS``, ``inf`` written as null),
+        ``scale``, ``vehicle``, ``time`` (s) and for margins and bands the worst ``value``
+        (dB, deg, s or -).
     """
     bw = res.bending
     if bw is None:
@@ -273,8 +275,10 @@ def bending_worst_case(res: TuneResult) -> dict:
 
     def num(x):
         return float(x) if math.isfinite(x) else None
-    worst = {k: {q: num(x) for q, x in r.items()} for k, r in bw.worst().items()}
-    return {"scales": list(bw.scales), "ok": bool(bw.ok), "worst": worst}
+    worst = {k: {q: (x if isinstance(x, str) else num(x)) for q, x in r.items()}
+             for k, r in bw.worst().items()}
+    return {"scales": list(bw.scales), "vehicles": [bw.label(i) for i in range(len(bw.scales))],
+            "ok": bool(bw.ok), "worst": worst}
 
 
 def _span(t):

@@ -9,8 +9,9 @@ parameters at its time where they meet the point's hard constraints, and is othe
 warm-started from them first (:mod:`gnc_slosh.tuning.start`); where the continuous
 verification fails between two design points
 that each hold (two design families), one is redesigned from the other's parameters
-(:func:`_join_families`).  With ``bending_frequency_scales`` the scaled-bending vehicles
-are verified on the grid once the nominal verification holds (:mod:`gnc_slosh.tuning.robust`);
+(:func:`_join_families`).  With ``bending_frequency_scales`` (and ``corners``) the scaled-bending (and corner)
+vehicles are verified on the grid once the nominal verification holds
+(:mod:`gnc_slosh.tuning.robust`);
 where they fail, their worst failing times join the design set as the nominal ones would.
 With a ``[dispersions]`` table the dispersed samples are verified too
 (``gnc_slosh.tuning.dispersed``).  The time limit is checked before each
@@ -174,8 +175,9 @@ class TuneResult:
     dispersed_design : tuple of (int, float, float)
         ``(sample, time, design time)`` of each dispersed vehicle that joined the design set.
     bending : BendingWorstCase or None
-        The scaled-bending vehicles' grid verification of the controller and the worst case
-        over the bending frequency (with ``bending_frequency_scales``; None without, or when
+        The scaled-bending and corner vehicles' grid verification of the controller and the
+        worst case over the bending frequency (with ``bending_frequency_scales`` or
+        ``corners``; None without, or when
         the nominal verification of the returned controller fails).
     """
 
@@ -429,10 +431,15 @@ def bending_text(bending: BendingWorstCase) -> str:
     -------
     str
     """
-    name, scale, t, amount = bending.binding()
+    name, where, t, amount = bending.binding()
     word = "hold" if bending.ok else "fail"
-    return (f"bending-frequency scales {list(bending.scales)} {word} on the grid (worst: "
-            f"{deficit_text(name, amount)} at scale {scale:g}, t = {t:g} s)")
+    labels = [bending.label(i) for i in range(len(bending.scales))]
+    corners = sum(1 for x in labels if x.startswith("corner"))
+    scales = [s for s, x in zip(bending.scales, labels) if not x.startswith("corner")]
+    what = (f"bending-frequency scales {scales}"
+            + (f" and {corners} corner(s)" if corners else ""))
+    return (f"{what} {word} on the grid (worst: {deficit_text(name, amount)} at {where}, "
+            f"t = {t:g} s)")
 
 
 def _join_families(vehicle, req, designer, designs, v, vt, say, *, deadline):

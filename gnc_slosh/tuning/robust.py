@@ -149,13 +149,22 @@ class BendingWorstCase:
     Attributes
     ----------
     scales : tuple of float
-        The bending-frequency scales.
+        The bending-frequency scale of each vehicle (a corner repeats its scale).
     verifications : tuple of Verification
-        One per scale, on the grid of the verification times.
+        One per vehicle, on the grid of the verification times.
+    labels : tuple of str
+        One per vehicle: ``"x0.85"`` for a frequency-scaled vehicle, ``"corner x1.15
+        (damping_ratio x0.5, ...)"`` for a ``[design] corners`` one (default: from the
+        scales).
     """
 
     scales: tuple
     verifications: tuple
+    labels: tuple = ()
+
+    def label(self, i: int) -> str:
+        """The ``i``-th vehicle's label (``labels``, else ``"x<scale>"``)."""
+        return self.labels[i] if self.labels else f"x{self.scales[i]:g}"
 
     @property
     def ok(self) -> bool:
@@ -163,8 +172,9 @@ class BendingWorstCase:
         return all(bool(v.ok.all()) for v in self.verifications)
 
     def combined(self) -> Verification:
-        """One verification whose deficits are the largest over the scales at each time
-        (the stack, band gains and crossovers of the first scale; the engine refines on it).
+        """One verification whose deficits are the largest over the vehicles at each time
+        (each band gain the largest over the vehicles held to that band; the stack and
+        crossovers of the first vehicle; the engine refines on it).
 
         Returns
         -------
@@ -187,7 +197,8 @@ class BendingWorstCase:
         -------
         dict of str to dict
             ``{requirement: {"deficit", "scale", "time"}}`` (deficit in
-            ``gnc_slosh.tuning.UNITS``; > 0 missed); margins add ``"value"``, the achieved
+            ``gnc_slosh.tuning.UNITS``; > 0 missed; ``"vehicle"`` its label); margins add
+            ``"value"``, the achieved
             margin there (``gain_margin_upper_db``, ``gain_margin_lower_db`` (dB),
             ``phase_margin_deg``, ``delay_margin`` (s), ``disk_margin``), band gains the
             largest band gain ``"value"`` (dB).
@@ -205,7 +216,7 @@ class BendingWorstCase:
             i, k = np.unravel_index(int(np.argmax(d)), d.shape)
             v = self.verifications[i]
             row = {"deficit": float(d[i, k]), "scale": float(self.scales[i]),
-                   "time": float(v.times[k])}
+                   "vehicle": self.label(int(i)), "time": float(v.times[k])}
             base = key.split(":")[0]
             if base in field:
                 row["value"] = float(np.asarray(getattr(v.stack, field[base]))[k])
@@ -220,12 +231,12 @@ class BendingWorstCase:
         Returns
         -------
         tuple
-            ``(requirement, scale, time, deficit)``.
+            ``(requirement, vehicle label, time, deficit)``.
         """
         rows = self.worst()
         key = max(rows, key=lambda k: rows[k]["deficit"] / SCALES[k.split(":")[0]])
         r = rows[key]
-        return key, r["scale"], r["time"], r["deficit"]
+        return key, r["vehicle"], r["time"], r["deficit"]
 
 
 def verify_bending(vehicle: Vehicle, ctrl: Controller, req: TuneRequirements,
@@ -246,7 +257,7 @@ def verify_bending(vehicle: Vehicle, ctrl: Controller, req: TuneRequirements,
     Returns
     -------
     BendingWorstCase or None
-        None without scales.
+        None without scales and corners.
 
     Notes
     -----
@@ -260,9 +271,13 @@ def verify_bending(vehicle: Vehicle, ctrl: Controller, req: TuneRequirements,
     margins_only = dataclasses.replace(req, gain_bands=(), crossover=None)
     pairs = [(s, v, req if req.design.robust_bands else margins_only)
              for s, v in scaled_vehicles(vehicle, req)]
+    labels = [f"x{s:g}" for s, _, _ in pairs]
     pairs += [(s, v, margins_only) for s, v in corner_vehicles(vehicle, req)]
+    labels += ["corner x{:g} ({})".format(c["scale"], ", ".join(
+        f"{k} x{x:g}" for k, x in c.items() if k != "scale")) for c in req.design.corners]
     if not pairs:
         return None
     return BendingWorstCase(scales=tuple(s for s, _, _ in pairs),
                             verifications=tuple(verify(v, ctrl, r, times, continuous=False)
-                                                for _, v, r in pairs))
+                                                for _, v, r in pairs),
+                            labels=tuple(labels))
