@@ -162,6 +162,12 @@ def test_corner_vehicles_and_their_design_models(tmp_path):
     des = PointDesigner(vehicle, req)
     _, lc, _ = des._problem(10.0, [9.75, 10.25], ())
     assert len(lc._plants) == 3 * 4 and lc._n_band == 3 * 3
+    # a dispersed sample's model (here a stand-in) joins the objective and the Nichols region,
+    # not the bands: the dispersed verification checks the margins only
+    extra = des.models([10.0], v)
+    models, lc, _ = des._problem(10.0, [9.75, 10.25], extra)
+    assert len(models) == 3 + 1 and models[3] is extra[0]
+    assert len(lc._plants) == 3 * 4 + 1 and lc._n_band == 3 * 3
     ctrl = load_controller(bundled_path("expendable_nominal_tuned_controller", "controller"))
     bw = verify_bending(vehicle, ctrl, req, times)
     assert bw.scales == (0.85, 1.15, 1.15)

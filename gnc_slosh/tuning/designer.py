@@ -185,15 +185,17 @@ class PointDesigner:
         """Design models, hard constraints and synthesis options of the point at ``t``."""
         req, opt = self.req, self.req.design
         times = design_model_times(t, neighbours)
-        models = self.models(times) + list(extra)
+        nominal = self.models(times)
+        models = nominal + list(extra)   # the H-infinity objective's models
         # robust design models: the scaled-bending vehicles at the same times join the hard
         # constraints and the stability of phase 1 (not the H-infinity objective)
         # (the bands and the crossover range on the nominal models, and on the scaled ones
-        # with robust_bands; the Nichols region on all, the corners included)
+        # with robust_bands; the Nichols region on all: the corners and the dispersed
+        # samples, which the verification checks on the margins only, included)
         scaled = [m for v in self.scaled for m in self.models(times, v)]
         corners = [m for v in self.corners for m in self.models(times, v)]
-        banded = models + scaled if opt.robust_bands else list(models)
-        free = corners if opt.robust_bands else scaled + corners
+        banded = nominal + scaled if opt.robust_bands else list(nominal)
+        free = list(extra) + (corners if opt.robust_bands else scaled + corners)
         lc = LoopConstraints(banded + free, self.block, servo=req.hardware,
                              region=self.region, gain_bands=tuple(self.bands),
                              crossover=req.crossover, weight=10.0, band_models=len(banded))
