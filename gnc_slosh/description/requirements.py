@@ -95,7 +95,7 @@ def _corners(c: Check, given) -> tuple:
     if len(given) > 4:
         c.fail("corners", len(given), "at most 4 corners (each adds the design models of one "
                "vehicle)")
-    out = []
+    out: list[dict] = []
     for j, corner in enumerate(given):
         name = f"corners[{j}]"
         if not isinstance(corner, Mapping):

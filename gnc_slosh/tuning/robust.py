@@ -163,7 +163,18 @@ class BendingWorstCase:
     labels: tuple = ()
 
     def label(self, i: int) -> str:
-        """The ``i``-th vehicle's label (``labels``, else ``"x<scale>"``)."""
+        """The ``i``-th vehicle's label.
+
+        Parameters
+        ----------
+        i : int
+            Index into ``scales`` and ``verifications``.
+
+        Returns
+        -------
+        str
+            ``labels[i]``, else ``"x<scale>"``.
+        """
         return self.labels[i] if self.labels else f"x{self.scales[i]:g}"
 
     @property
