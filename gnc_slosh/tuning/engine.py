@@ -9,8 +9,9 @@ parameters at its time where they meet the point's hard constraints, and is othe
 warm-started from them first (:mod:`gnc_slosh.tuning.start`); where the continuous
 verification fails between two design points
 that each hold (two design families), one is redesigned from the other's parameters
-(:func:`_join_families`).  With ``bending_frequency_scales`` (and ``corners``) the scaled-bending (and corner)
-vehicles are verified on the grid once the nominal verification holds
+(:func:`_join_families`).  With ``bending_frequency_scales`` (and ``corners``) the
+scaled-bending (and corner) vehicles are verified on the grid once the nominal verification
+holds
 (:mod:`gnc_slosh.tuning.robust`);
 where they fail, their worst failing times join the design set as the nominal ones would.
 With a ``[dispersions]`` table the dispersed samples are verified too
@@ -349,10 +350,9 @@ def tune(vehicle: Vehicle, req: TuneRequirements, *, time_limit: float | None = 
             ctrl = schedule_controller(req, designs)
         check, bending = v, None   # (check: what the refinement follows)
         if v.ok.all() and (designer.scaled or designer.corners):
-            say(f"verification of the bending-frequency scales "
-                f"{list(req.design.bending_frequency_scales)}"
-                + (f" and {len(designer.corners)} corner(s)" if designer.corners else "")
-                + f" at {vt.size} times ({clock()})")
+            say(f"verification of the "
+                f"{_bending_vehicles(req.design.bending_frequency_scales, len(designer.corners))}"
+                f" at {vt.size} times ({clock()})")
             bending = verify_bending(vehicle, ctrl, req, vt)
             if bending is not None and not bending.ok:
                 check = bending.combined()
@@ -433,13 +433,16 @@ def bending_text(bending: BendingWorstCase) -> str:
     """
     name, where, t, amount = bending.binding()
     word = "hold" if bending.ok else "fail"
-    labels = [bending.label(i) for i in range(len(bending.scales))]
-    corners = sum(1 for x in labels if x.startswith("corner"))
-    scales = [s for s, x in zip(bending.scales, labels) if not x.startswith("corner")]
-    what = (f"bending-frequency scales {scales}"
-            + (f" and {corners} corner(s)" if corners else ""))
+    what = _bending_vehicles(bending.scales[:len(bending.scales) - bending.corners],
+                             bending.corners)
     return (f"{what} {word} on the grid (worst: {deficit_text(name, amount)} at {where}, "
             f"t = {t:g} s)")
+
+
+def _bending_vehicles(scales, corners: int) -> str:
+    """``"bending-frequency scales [0.85, 1.15] and 3 corner(s)"``."""
+    return (f"bending-frequency scales {list(scales)}"
+            + (f" and {corners} corner(s)" if corners else ""))
 
 
 def _join_families(vehicle, req, designer, designs, v, vt, say, *, deadline):

@@ -101,9 +101,7 @@ def scaled_vehicles(vehicle: Vehicle, req: TuneRequirements) -> list:
         Scales given for a vehicle without bending modes (naming the requirements file).
     """
     scales = req.design.bending_frequency_scales
-    if scales and not vehicle.bending:
-        raise InputError(req.source, "design.bending_frequency_scales", list(scales),
-                         f"the vehicle {vehicle.source} has no [[bending]] modes to scale")
+    _needs_bending(vehicle, req, "bending_frequency_scales", list(scales))
     corner = req.design.bending_corner
     return [(s, scaled_vehicle(vehicle, s, corner)) for s in scales]
 
@@ -129,12 +127,17 @@ def corner_vehicles(vehicle: Vehicle, req: TuneRequirements) -> list:
         Corners given for a vehicle without bending modes (naming the requirements file).
     """
     corners = req.design.corners
-    if corners and not vehicle.bending:
-        raise InputError(req.source, "design.corners", [dict(c) for c in corners],
-                         f"the vehicle {vehicle.source} has no [[bending]] modes to scale")
+    _needs_bending(vehicle, req, "corners", [dict(c) for c in corners])
     return [(c["scale"], scaled_vehicle(vehicle, c["scale"],
                                         {k: x for k, x in c.items() if k != "scale"}))
             for c in corners]
+
+
+def _needs_bending(vehicle: Vehicle, req: TuneRequirements, field: str, given: list) -> None:
+    """Refuse ``[design] <field>`` (non-empty ``given``) on a vehicle without bending modes."""
+    if given and not vehicle.bending:
+        raise InputError(req.source, f"design.{field}", given,
+                         f"the vehicle {vehicle.source} has no [[bending]] modes to scale")
 
 
 def _union(dicts) -> list:
@@ -156,11 +159,14 @@ class BendingWorstCase:
         One per vehicle: ``"x0.85"`` for a frequency-scaled vehicle, ``"corner x1.15
         (damping_ratio x0.5, ...)"`` for a ``[design] corners`` one (default: from the
         scales).
+    corners : int
+        How many of the vehicles, the last ones, are ``[design] corners``.
     """
 
     scales: tuple
     verifications: tuple
     labels: tuple = ()
+    corners: int = 0
 
     def label(self, i: int) -> str:
         """The ``i``-th vehicle's label.
@@ -291,4 +297,4 @@ def verify_bending(vehicle: Vehicle, ctrl: Controller, req: TuneRequirements,
     return BendingWorstCase(scales=tuple(s for s, _, _ in pairs),
                             verifications=tuple(verify(v, ctrl, r, times, continuous=False)
                                                 for _, v, r in pairs),
-                            labels=tuple(labels))
+                            labels=tuple(labels), corners=len(req.design.corners))
